@@ -1,0 +1,47 @@
+# RoboReel: one Hydra job = one evaluation run (eval.run) of one cell (task x suite x policy).
+# `python run.py -m` sweeps the suite's tasks x runs (set in conf/suite/<name>.yaml) and
+# aggregates the suite's table at the end.
+defaults:
+  - roboreel_schema
+  - task: pick_cube
+  - suite: ND
+  - policy: oracle
+  - eval: default
+  - _self_
+
+results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
+overwrite: false            # true: move a run file made with another config aside (kept as .bak)
+
+env:
+  _target_: roboreel.tasks.make_env
+  camera_width: 224
+  camera_height: 224
+  robot_visuals: auto       # auto: low-poly visuals on a CPU (fast rendering), full meshes with CUDA
+
+bank:
+  _target_: roboreel.banks.EvaluationBank
+  data_dir: null            # null: the banks shipped in roboreel/banks/data
+  verify: true
+
+data:
+  root: ~/.cache/roboreel/data   # the human-video dataset lives under <root>/human
+  generate_missing: true         # render stand-in evaluation demos when the real ones are absent
+
+demos:
+  _target_: roboreel.protocol.demos.eval_demos
+  root: ${data.root}/human
+  generate_missing: ${data.generate_missing}
+  cameras: [front]
+  synth: {width: 128, height: 128}
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: outputs/${suite.name}/${policy.name}/${task.id}/run${eval.run}/${now:%Y%m%d-%H%M%S}
+  sweep:
+    dir: multirun/${now:%Y%m%d-%H%M%S}
+    subdir: ${suite.name}-${policy.name}-${task.id}-run${eval.run}${oc.select:suite.setting,""}
+  callbacks:
+    aggregate:
+      _target_: roboreel.callbacks.AggregateTables

@@ -1,0 +1,6 @@
+# The protocol (SPEC section 6): 3 runs x 20 rollouts per cell.
+run: 0                 # which evaluation run this job is (0, 1, 2; >= 3 uses bank entries 60+)
+runs: 3                # the protocol's run count: incomplete cells are flagged against it
+rollouts: 20           # rollouts per run; rollout i of run k starts from bank entry 20k + i
+stop_on_success: true  # end an episode at its first success (success == final success)
+progress_bar: true

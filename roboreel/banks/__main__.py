@@ -1,0 +1,46 @@
+"""`python -m roboreel.banks build task=pick_cube distract=false size=300` (resumable).
+
+Also: `python -m roboreel.banks list` prints the manifest.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from roboreel.banks.bank import read_manifest
+from roboreel.banks.build import build_bank
+
+BUILD_KEYS = {"task": str, "distract": "bool", "size": int, "data_dir": str, "fresh": "bool", "max_attempts": int}
+
+
+def _parse(args: list[str]) -> dict:
+    out = {}
+    for arg in args:
+        key, sep, value = arg.partition("=")
+        if not sep or key not in BUILD_KEYS:
+            raise SystemExit(f"bad argument {arg!r}: expected key=value with key in {sorted(BUILD_KEYS)}")
+        kind = BUILD_KEYS[key]
+        if kind == "bool":
+            if value.lower() not in ("true", "false"):
+                raise SystemExit(f"{key} must be true or false, got {value!r}")
+            out[key] = value.lower() == "true"
+        else:
+            out[key] = kind(value)
+    if "task" not in out:
+        raise SystemExit("task=<id> is required")
+    return out
+
+
+def main(argv: list[str]) -> None:
+    if not argv or argv[0] not in ("build", "list"):
+        raise SystemExit(__doc__)
+    if argv[0] == "list":
+        for key, meta in read_manifest().items():
+            print(f"{key:28s} {meta['entries']:4d} entries ({meta['attempted']} attempted) v{meta['env_version']}")
+        return
+    opts = _parse(argv[1:])
+    build_bank(opts.pop("task"), opts.pop("distract", False), **opts)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,133 @@
+"""Building an evaluation bank: resumable, oracle-filtered, appended entry by entry.
+
+For seed j = BANK_SEED_START, BANK_SEED_START + 1, ...: reset with that seed (rebuilding
+the scene), let the physics settle with the robot holding its rest pose, snapshot the
+state, restore it exactly as evaluation will, and run the task's oracle from there. Only
+a solved state is admitted. The bank file and the manifest are rewritten atomically
+after every admitted entry, so a build can be stopped at any time and restarted.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from roboreel.banks.bank import DATA_DIR, MANIFEST, BankEntry, bank_key, read_manifest, restore, sha256
+from roboreel.seeds import BANK_SEED_START
+
+SETTLE_STEPS = 10  # a third of a second at 30 Hz: objects dropped at rest height stop moving
+
+
+def settle(env, steps: int = SETTLE_STEPS) -> None:
+    """Step the env holding the robot's current joint targets with the gripper open."""
+    qpos = env.unwrapped.agent.robot.get_qpos()[0, :7].cpu().numpy()
+    action = np.hstack([qpos, 1.0]).astype(np.float32)
+    for _ in range(steps):
+        env.step(action)
+
+
+def snapshot(env, seed: int) -> BankEntry:
+    """The settled state of a freshly reset env as a bank entry (numpy, float32)."""
+    state = env.unwrapped.get_state_dict()
+    flat = {f"{group}/{name}": t[0].cpu().numpy().astype(np.float32)
+            for group, items in state.items() if group in ("actors", "articulations")
+            for name, t in items.items()}
+    return BankEntry(-1, seed, flat, list(getattr(env.unwrapped, "distractor_names", [])))
+
+
+def attempt(env, seed: int, solve_once) -> BankEntry | None:
+    """Reset, settle, snapshot, restore and solve; the entry if the oracle succeeded."""
+    env.reset(seed=seed, options=dict(reconfigure=True))
+    settle(env)
+    entry = snapshot(env, seed)
+    restore(env, entry)
+    return entry if solve_once(env) else None
+
+
+def _load_existing(path: Path) -> list[BankEntry]:
+    if not path.exists():
+        return []
+    arrays = dict(np.load(path, allow_pickle=False))
+    out = []
+    for i, seed in enumerate(arrays["seeds"]):
+        state = {k[6:]: v[i] for k, v in arrays.items() if k.startswith("state:") and not np.isnan(v[i]).any()}
+        names = str(arrays["distractors"][i])
+        out.append(BankEntry(i, int(seed), state, names.split(",") if names else []))
+    return out
+
+
+def _write(path: Path, entries: list[BankEntry]) -> None:
+    keys = sorted({k for e in entries for k in e.state})
+    arrays = {"seeds": np.array([e.seed for e in entries], dtype=np.int64),
+              "distractors": np.array([",".join(e.distractor_names) for e in entries])}
+    for k in keys:
+        dim = next(e.state[k].shape[0] for e in entries if k in e.state)
+        arrays[f"state:{k}"] = np.stack([e.state.get(k, np.full(dim, np.nan, np.float32)) for e in entries])
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def _update_manifest(data_dir: Path, key: str, meta: dict) -> None:
+    manifest = read_manifest(data_dir)
+    manifest[key] = meta
+    tmp = data_dir / (MANIFEST + ".tmp")
+    tmp.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
+    os.replace(tmp, data_dir / MANIFEST)
+
+
+def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None = None,
+               fresh: bool = False, max_attempts: int | None = None, log=print) -> dict:
+    """Grow the bank of (task, distract) to `size` admitted entries, resuming where it stopped.
+
+    Returns the bank's manifest entry.
+    """
+    import mani_skill
+
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+    from roboreel.tasks import TASKS, make_env
+
+    data_dir = Path(data_dir or DATA_DIR)
+    data_dir.mkdir(parents=True, exist_ok=True)
+    key = bank_key(task, distract)
+    path = data_dir / f"{key}.npz"
+    version = TASKS.get(task).ENV_VERSION
+    meta = read_manifest(data_dir).get(key)
+    stale = meta is not None and meta.get("env_version") != version
+    if fresh or stale or meta is None:
+        if stale and not fresh:
+            raise RuntimeError(f"bank {key} is for env version {meta['env_version']} (task is at {version}): "
+                               "pass fresh=true to rebuild it from scratch")
+        path.unlink(missing_ok=True)
+        entries, attempted = [], 0
+    else:
+        entries, attempted = _load_existing(path), int(meta["attempted"])
+    env = make_env(task, distract=distract)
+    solver = SOLVERS.get(task)
+
+    def solve_once(e):
+        return run_solver(e, solver, PandaPlanner(e.unwrapped))["success"]
+
+    t0, limit = time.time(), max_attempts or 20 * size
+    while len(entries) < size and attempted < limit:
+        seed = BANK_SEED_START + attempted
+        entry = attempt(env, seed, solve_once)
+        attempted += 1
+        if entry is not None:
+            entries.append(entry)
+            _write(path, entries)
+        meta = dict(task=task, distract=bool(distract), file=path.name, entries=len(entries),
+                    attempted=attempted, admitted=len(entries), env_version=version,
+                    mani_skill=mani_skill.__version__, seed_start=BANK_SEED_START,
+                    seed_end=BANK_SEED_START + attempted - 1, sha256=sha256(path) if path.exists() else None,
+                    created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+        _update_manifest(data_dir, key, meta)
+        if attempted % 10 == 0 or len(entries) == size:
+            log(f"[bank {key}] {len(entries)}/{size} admitted, {attempted} attempted, {time.time() - t0:.0f}s")
+    env.close()
+    return meta

@@ -1,0 +1,106 @@
+"""Dataclass schemas of every config group, registered in Hydra's ConfigStore.
+
+They make a typo fail at composition (`eval.rollout=3` is an error, not a silent new
+key). Free-form parts (a policy's model, a task's env kwargs and asset builders) are
+typed `Any`/dicts: they are checked by the constructors they are handed to.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class TaskConfig:
+    id: str = "???"
+    display_name: str = "???"
+    description: str = "???"
+    max_episode_steps: int = MISSING
+    paper_oracle_steps: int | None = None
+    tags: list[str] = field(default_factory=list)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    assets: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class SuiteConfig:
+    name: str = "???"
+    description: str = ""
+    distract: bool = False
+    demo_condition: str | None = None
+    train_condition: str | None = None
+    train_source: str = "videos"
+    setting: str | None = None
+    settings: dict[str, bool] | None = None
+
+
+@dataclass
+class PolicyConfig:
+    name: str = "???"
+    display_name: str = "???"
+    family: str = "???"  # explicit | implicit | pose_defined | reference
+    order: int = 0
+    tasks: list[str] | None = None
+    model: Any = None
+
+
+@dataclass
+class EvalConfig:
+    run: int = 0
+    runs: int = 3
+    rollouts: int = 20
+    stop_on_success: bool = True
+    progress_bar: bool = True
+
+
+@dataclass
+class EnvConfig:
+    _target_: str = "roboreel.tasks.make_env"
+    camera_width: int = 224
+    camera_height: int = 224
+    robot_visuals: str = "auto"
+
+
+@dataclass
+class BankConfig:
+    _target_: str = "roboreel.banks.EvaluationBank"
+    data_dir: str | None = None
+    verify: bool = True
+
+
+@dataclass
+class DemosConfig:
+    _target_: str = "roboreel.protocol.demos.eval_demos"
+    root: str = "${data.root}/human"
+    generate_missing: bool = "${data.generate_missing}"  # type: ignore[assignment]
+    cameras: list[str] = field(default_factory=lambda: ["front"])
+    synth: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class DataConfig:
+    root: str = "~/.cache/roboreel/data"
+    generate_missing: bool = True
+
+
+@dataclass
+class RoboReelConfig:
+    task: TaskConfig = field(default_factory=TaskConfig)
+    suite: SuiteConfig = field(default_factory=SuiteConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    bank: BankConfig = field(default_factory=BankConfig)
+    demos: DemosConfig = field(default_factory=DemosConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    results_dir: str = "results"
+    overwrite: bool = False
+
+
+def register_configs() -> None:
+    """Register the schemas (idempotent; called by run.py and the tests)."""
+    ConfigStore.instance().store(name="roboreel_schema", node=RoboReelConfig)

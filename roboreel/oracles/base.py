@@ -1,0 +1,48 @@
+"""The oracle interface: a per-task solver that plans from the live simulator state.
+
+A solver is a generator function `solve(env, planner) -> Iterator[np.ndarray]` that
+yields chunks of 8-d pd_joint_pos actions. The caller executes each chunk and only then
+resumes the generator, so every phase is planned from the state the previous phase left
+behind (never from stored actions). Solvers raise `OracleFailure` when a phase has no
+plan; a trajectory only counts when the env's own `evaluate()` says success.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+import numpy as np
+
+from roboreel.registry import Registry
+
+Solver = Callable[..., Iterator[np.ndarray]]
+SOLVERS: Registry[Solver] = Registry(
+    "oracle solver", hint="Add one with @SOLVERS.register('<task>') in roboreel/oracles/<task>.py."
+)
+
+
+class OracleFailure(RuntimeError):
+    """The oracle found no plan for a phase (the start state is then not admitted to a bank)."""
+
+
+def run_solver(env, solver: Solver, planner, stop_on_success: bool = True) -> dict:
+    """Execute a solver on a (wrapped) env until it ends; returns success, steps and the reason.
+
+    Used by the bank builder and the oracle report; the evaluation runner instead drives
+    the oracle through the policy interface (`roboreel.policies.oracle`).
+    """
+    base = env.unwrapped
+    steps, info, reason = 0, {}, None
+    gen = solver(base, planner)
+    try:
+        for chunk in gen:
+            for action in chunk:
+                _, _, terminated, truncated, info = env.step(action)
+                steps += 1
+                if (terminated and stop_on_success) or truncated:
+                    gen.close()
+                    return dict(success=bool(info["success"]), steps=steps, reason="truncated" if truncated and not info["success"] else None)
+    except OracleFailure as exc:
+        reason = str(exc)
+    info = info or base.evaluate()
+    return dict(success=bool(info["success"]), steps=steps, reason=reason)

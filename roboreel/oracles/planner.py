@@ -1,0 +1,87 @@
+"""mplib motion planning for the RoboReel Panda, planning from the live simulator state.
+
+Screw motions first (deterministic), RRT-Connect as the fallback. mplib 0.1.1's OMPL
+planner and IK restarts take no seed, so RRT-Connect fallbacks are the one place an
+oracle's trajectory can differ between processes (measured by `scripts/oracle_report.py`).
+"""
+
+from __future__ import annotations
+
+import mplib
+import numpy as np
+import sapien
+
+GRIPPER_OPEN, GRIPPER_CLOSED = 1.0, -1.0  # normalized gripper targets of pd_joint_pos
+
+
+class PandaPlanner:
+    """Plans arm joint paths for the Panda of a (single, CPU) RoboReel env.
+
+    Args:
+        env: the unwrapped RoboReel env.
+        vel_scale, acc_scale: fractions of the URDF's joint velocity / acceleration limits.
+    """
+
+    def __init__(self, env, vel_scale: float = 0.9, acc_scale: float = 0.9):
+        self.env = env
+        robot = env.agent.robot
+        urdf = env.agent.urdf_path
+        self.planner = mplib.Planner(
+            urdf=urdf,
+            srdf=urdf.replace(".urdf", ".srdf"),
+            user_link_names=[link.get_name() for link in robot.get_links()],
+            user_joint_names=[j.get_name() for j in robot.get_active_joints()],
+            move_group="panda_hand_tcp",
+        )
+        base = robot.pose.sp
+        self.planner.set_base_pose(np.hstack([base.p, base.q]))
+        self.planner.joint_vel_limits = np.asarray(self.planner.joint_vel_limits) * vel_scale
+        self.planner.joint_acc_limits = np.asarray(self.planner.joint_acc_limits) * acc_scale
+        self.dt = env.control_timestep
+
+    def qpos(self) -> np.ndarray:
+        """The robot's current joint positions (9: arm + fingers)."""
+        return self.env.agent.robot.get_qpos()[0].cpu().numpy()
+
+    def screw(self, pose: sapien.Pose) -> np.ndarray | None:
+        """A straight-line (screw) path to `pose` (world frame), or None."""
+        for _ in range(2):  # mplib's screw occasionally fails once on a valid pose
+            res = self.planner.plan_screw(np.hstack([pose.p, pose.q]), self.qpos(), time_step=self.dt)
+            if res["status"] == "Success":
+                return res["position"]
+        return None
+
+    def rrt(self, pose: sapien.Pose, planning_time: float = 1.0) -> np.ndarray | None:
+        """A collision-free RRT-Connect path to `pose` (world frame), or None."""
+        res = self.planner.plan_qpos_to_pose(
+            np.hstack([pose.p, pose.q]), self.qpos(), time_step=self.dt,
+            planning_time=planning_time, wrt_world=True,
+        )
+        return res["position"] if res["status"] == "Success" else None
+
+    def move(self, pose: sapien.Pose) -> np.ndarray | None:
+        """Screw motion if it exists, else RRT-Connect."""
+        path = self.screw(pose)
+        return path if path is not None else self.rrt(pose)
+
+    def ik(self, pose: sapien.Pose) -> np.ndarray | None:
+        """An IK solution (arm joints) for `pose` close to the current configuration, or None."""
+        goal = self.planner.transform_goal_to_wrt_base(np.hstack([pose.p, pose.q]))  # IK is base-frame
+        status, sols = self.planner.IK(goal, self.qpos(), n_init_qpos=20)
+        if status != "Success" or not len(sols):
+            return None
+        q0 = self.qpos()[:7]
+        return min((np.asarray(s)[:7] for s in sols), key=lambda s: np.abs(s - q0).sum())
+
+
+def path_actions(path: np.ndarray, gripper: float, settle: int = 3) -> np.ndarray:
+    """8-d pd_joint_pos actions following a joint path, holding its end for `settle` steps."""
+    arm = np.asarray(path)[:, :7]
+    arm = np.vstack([arm, np.repeat(arm[-1:], settle, axis=0)])
+    return np.hstack([arm, np.full((len(arm), 1), gripper)]).astype(np.float32)
+
+
+def hold_actions(qpos: np.ndarray, gripper: float, steps: int) -> np.ndarray:
+    """Hold the arm at `qpos` while the gripper moves to `gripper` (opening / closing)."""
+    row = np.hstack([np.asarray(qpos)[:7], gripper]).astype(np.float32)
+    return np.repeat(row[None], steps, axis=0)

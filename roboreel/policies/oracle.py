@@ -1,0 +1,46 @@
+"""The oracle as a policy: the task's scripted solver, planning from the replayed state.
+
+Each `act` call that finds the current chunk spent resumes the solver, which plans its
+next phase from the live simulator state. When the solver ends (or finds no plan) the
+policy holds its pose until the episode ends, so an oracle failure is an ordinary failed
+rollout (a timeout), not an error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from roboreel.oracles import SOLVERS, OracleFailure, PandaPlanner
+from roboreel.policies.base import Episode, Policy
+
+
+class OraclePolicy(Policy):
+    """Scripted mplib solver of the episode's task (privileged: reads the simulator)."""
+
+    privileged = True
+
+    def __init__(self):
+        self._planner_for = None
+        self._planner = None
+        self.failure: str | None = None
+
+    def reset(self, episode: Episode) -> None:
+        env = episode.env
+        if self._planner_for is not env:  # the planner depends only on the robot, not the scene
+            self._planner, self._planner_for = PandaPlanner(env), env
+        self._env = env
+        self._gen = SOLVERS.get(episode.task)(env, self._planner)
+        self._gripper, self.failure = 1.0, None
+
+    def act(self, obs: dict) -> np.ndarray:
+        if self._gen is not None:
+            try:
+                chunk = next(self._gen)
+                self._gripper = float(chunk[-1, 7])
+                return chunk
+            except StopIteration:
+                self._gen = None
+            except OracleFailure as exc:
+                self._gen, self.failure = None, str(exc)
+        qpos = self._env.agent.robot.get_qpos()[0, :7].cpu().numpy()
+        return np.hstack([qpos, self._gripper]).astype(np.float32)

@@ -1,0 +1,36 @@
+"""Reference policies: lower bounds and plumbing checks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from roboreel.policies.base import Episode, Policy
+from roboreel.tasks.proprio import PROPRIO_LAYOUT
+
+
+class RandomPolicy(Policy):
+    """Uniformly random absolute joint targets within the action space (seeded per episode)."""
+
+    def __init__(self, chunk: int = 1):
+        self.chunk = chunk
+        self._rng = np.random.default_rng(0)
+        self._low = self._high = None
+
+    def reset(self, episode: Episode) -> None:
+        self._rng = np.random.default_rng(episode.seed)
+        self._low, self._high = episode.action_space.low, episode.action_space.high
+
+    def act(self, obs: dict) -> np.ndarray:
+        return self._rng.uniform(self._low, self._high, size=(self.chunk, len(self._low))).astype(np.float32)
+
+
+class ZeroMotionPolicy(Policy):
+    """The zero action of an absolute joint controller: hold the start pose, gripper open."""
+
+    def reset(self, episode: Episode) -> None:
+        self._hold = None
+
+    def act(self, obs: dict) -> np.ndarray:
+        if self._hold is None:
+            self._hold = np.hstack([obs["proprio"][PROPRIO_LAYOUT["qpos"]][:7], 1.0]).astype(np.float32)
+        return self._hold

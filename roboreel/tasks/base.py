@@ -1,0 +1,171 @@
+"""The shared base of every RoboReel task: table, Panda, cameras, 30 Hz control, distractors.
+
+A task subclasses `RoboReelEnv`, registers itself with `register_task`, and implements
+`_load_task_objects` (build its actors), `_initialize_task` (place them), `evaluate`
+(success and partial progress, from simulator state) and `_task_footprints` (xy discs
+of its objects, for the distractor spawner). Everything else is here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import sapien
+import torch
+from mani_skill.envs.sapien_env import BaseEnv
+from mani_skill.sensors.camera import CameraConfig
+from mani_skill.utils import sapien_utils
+from mani_skill.utils.registration import register_env
+from mani_skill.utils.scene_builder.table import TableSceneBuilder
+from mani_skill.utils.structs.types import SimConfig
+
+from roboreel.registry import Registry
+from roboreel.tasks import robot as _robot  # noqa: F401  (registers the roboreel Panda agents)
+from roboreel.tasks.cameras import camera_specs, look_at_matrix
+from roboreel.tasks.distractors import DistractorMixin
+
+TASKS: Registry[type] = Registry(
+    "task", hint="Add one with a file in roboreel/tasks/ and a conf/task/<id>.yaml."
+)
+
+ROBOT_BASE = (-0.615, 0.0, 0.0)
+REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4, 0.04, 0.04])
+
+
+def register_task(task_id: str, env_id: str, max_episode_steps: int, version: int):
+    """Register a task class with ManiSkill (as `env_id`) and in roboreel's task registry."""
+
+    def deco(cls):
+        cls.TASK_ID, cls.ENV_ID, cls.ENV_VERSION = task_id, env_id, version
+        cls.MAX_EPISODE_STEPS = max_episode_steps
+        register_env(env_id, max_episode_steps=max_episode_steps)(cls)
+        TASKS.register(task_id)(cls)
+        return cls
+
+    return deco
+
+
+class RoboReelEnv(DistractorMixin, BaseEnv):
+    """Base env: ManiSkill table scene, the RoboReel Panda at 30 Hz, calibrated cameras.
+
+    Args:
+        robot_uids: `roboreel_panda_lowpoly` (fast CPU rendering) or `roboreel_panda`.
+        cameras: names of the cameras to create (front, left, right, overhead,
+            egocentric, hand); only these are rendered.
+        camera_width, camera_height: sensor resolution in pixels.
+        camera_overrides: per-camera field overrides (eye, target, fovy_deg, up).
+        distract: add 1-2 kinematic distractors per episode.
+        distractor_names: force the distractor identities (for replay).
+        robot_init_qpos_noise: std of the Gaussian noise on the rest pose (rad).
+        assets: per-object builder overrides ({object: callable(scene, name) -> BuiltAsset}).
+    """
+
+    SUPPORTED_ROBOTS = ["roboreel_panda", "roboreel_panda_lowpoly"]
+    SUPPORTED_OBS_MODES = ("none", "state", "state_dict", "rgb", "rgbd", "depth", "segmentation",
+                           "rgb+segmentation", "rgb+depth", "rgb+depth+segmentation")
+    TASK_ID = ENV_ID = "base"
+    ENV_VERSION = 0
+    MAX_EPISODE_STEPS = 0
+
+    def __init__(self, *args, robot_uids="roboreel_panda_lowpoly", cameras=("front",),
+                 camera_width=224, camera_height=224, camera_overrides=None, distract=False,
+                 distractor_names=None, robot_init_qpos_noise=0.02, assets=None,
+                 distractor_clearance=0.25, **kwargs):
+        self.camera_names = list(cameras)
+        self.camera_size = (int(camera_width), int(camera_height))
+        self.cameras = camera_specs(camera_overrides)
+        self.robot_init_qpos_noise = robot_init_qpos_noise
+        self.asset_overrides = dict(assets or {})
+        self._init_distractors(distract, distractor_names, distractor_clearance)
+        # Distractor identities are drawn when the scene loads, so a distracted env rebuilds
+        # its scene every episode.
+        kwargs.setdefault("reconfiguration_freq", 1 if distract else 0)
+        kwargs.setdefault("sim_backend", "physx_cpu")
+        super().__init__(*args, robot_uids=robot_uids, **kwargs)
+
+    # ------------------------------------------------------------------ configuration
+    @property
+    def _default_sim_config(self):
+        # 30 Hz control (the paper) at 150 Hz physics: ManiSkill's own 5 substeps per step.
+        return SimConfig(sim_freq=150, control_freq=30)
+
+    @property
+    def _default_sensor_configs(self):
+        w, h = self.camera_size
+        configs = []
+        for name in self.camera_names:
+            if name not in self.cameras:
+                raise KeyError(f"unknown camera {name!r}; known: {sorted(self.cameras)}")
+            spec = self.cameras[name]
+            fov = float(np.deg2rad(spec.fovy_deg))
+            if spec.mount:
+                mount = self.agent.robot.links_map[spec.mount]
+                configs.append(CameraConfig(f"{name}_camera", sapien.Pose(), w, h, fov, 0.01, 100, mount=mount))
+            else:
+                pose = sapien.Pose(look_at_matrix(spec))
+                configs.append(CameraConfig(f"{name}_camera", pose, w, h, fov, 0.01, 100))
+        return configs
+
+    @property
+    def _default_human_render_camera_configs(self):
+        pose = sapien_utils.look_at(eye=self.cameras["front"].eye, target=self.cameras["front"].target)
+        return CameraConfig("render_camera", pose, 512, 512, np.deg2rad(self.cameras["front"].fovy_deg), 0.01, 100)
+
+    # ------------------------------------------------------------------ scene
+    def _load_agent(self, options: dict):
+        super()._load_agent(options, sapien.Pose(p=list(ROBOT_BASE)))
+
+    def _load_scene(self, options: dict):
+        self.table_scene = TableSceneBuilder(self, robot_init_qpos_noise=self.robot_init_qpos_noise)
+        self.table_scene.build()
+        self._load_task_objects(options)
+        self._load_distractors(options)
+
+    def build_object(self, key: str, default, **kwargs):
+        """Build a task object with its default builder, or the one given by config for `key`."""
+        builder = self.asset_overrides.get(key, default)
+        return builder(self.scene, name=key, **kwargs) if builder is default else builder(self.scene, name=key)
+
+    def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
+        with torch.device(self.device):
+            self.table_scene.initialize(env_idx)  # poses the table (robot handled below)
+            qpos = REST_QPOS + self._episode_rng.normal(0, self.robot_init_qpos_noise, len(REST_QPOS))
+            qpos[-2:] = 0.04
+            self.agent.reset(qpos[None])
+            self.agent.robot.set_pose(sapien.Pose(list(ROBOT_BASE)))
+            self._initialize_task(env_idx, options)
+            self._place_distractors()
+
+    # ------------------------------------------------------------------ task hooks
+    def _load_task_objects(self, options: dict) -> None:
+        raise NotImplementedError
+
+    def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
+        raise NotImplementedError
+
+    def _task_footprints(self) -> list[tuple[Any, float]]:
+        """(xy centre, radius) of every task object after placement."""
+        raise NotImplementedError
+
+    def evaluate(self) -> dict:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ ManiSkill plumbing
+    def _get_obs_extra(self, info: dict):
+        return dict(tcp_pose=self.agent.tcp.pose.raw_pose)
+
+    def compute_dense_reward(self, obs, action, info):
+        return info["success"].float()
+
+    def compute_normalized_dense_reward(self, obs, action, info):
+        return self.compute_dense_reward(obs, action, info)
+
+    def task_state_hash_payload(self) -> dict:
+        """The state whose hash pins the env version (see the version test)."""
+        return self.get_state_dict()
+
+
+def xy(actor) -> np.ndarray:
+    """The xy position of a single-env actor as a numpy array."""
+    return actor.pose.p[0, :2].cpu().numpy()

@@ -1,0 +1,84 @@
+"""The distractor mixin composed into every RoboReel env.
+
+With `distract=True` each episode adds 1-2 kinematic distractors drawn from a pool of 5
+(banana, bowl, mouse box, orange, soda can), placed by rejection sampling at least
+`clearance` (25 cm) in xy from every task object. Kinematic, so they never push a task
+object and exact state replay is kept (dynamic extra actors were measured to break it).
+Identities are drawn from the episode RNG at scene load, or forced with
+`distractor_names` (a reset option or constructor argument) so that a recorded
+`state_dict` reproduces the same clutter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sapien
+
+DISTRACTOR_REGION = ((-0.35, 0.25), (-0.5, 0.5))  # x, y on the table, visible to all cameras
+
+
+class DistractorMixin:
+    """Adds and places distractors; the env supplies `_task_footprints()`."""
+
+    distract: bool = False
+    distractor_clearance: float = 0.25
+    distractor_counts: tuple[int, int] = (1, 2)
+
+    def _init_distractors(self, distract: bool, distractor_names=None, clearance: float = 0.25):
+        self.distract = bool(distract)
+        self.distractor_clearance = clearance
+        self._forced_distractor_names = list(distractor_names) if distractor_names else None
+        self.distractors: list = []
+        self.distractor_names: list[str] = []
+
+    def _choose_distractor_names(self, options: dict) -> list[str]:
+        from roboreel.assets import DISTRACTOR_POOL
+
+        forced = options.get("distractor_names") or self._forced_distractor_names
+        if forced is not None:
+            unknown = sorted(set(forced) - set(DISTRACTOR_POOL))
+            if unknown:
+                raise ValueError(f"unknown distractors {unknown}; the pool is {list(DISTRACTOR_POOL)}")
+            return list(forced)
+        rng = self._episode_rng
+        lo, hi = self.distractor_counts
+        n = int(rng.randint(lo, hi + 1))
+        return [str(x) for x in rng.choice(DISTRACTOR_POOL, size=n, replace=False)]
+
+    def _load_distractors(self, options: dict) -> None:
+        """Build this episode's distractors (called while the scene is being loaded)."""
+        self.distractors, self.distractor_names = [], []
+        if not self.distract:
+            return
+        from roboreel.assets import build_distractor
+
+        for i, kind in enumerate(self._choose_distractor_names(options)):
+            built = build_distractor(self.scene, kind, name=f"distractor_{i}")
+            self.distractors.append(built)
+            self.distractor_names.append(kind)
+
+    def _place_distractors(self, max_tries: int = 500) -> None:
+        """Rejection-sample each distractor's xy away from every task object and each other."""
+        if not self.distractors:
+            return
+        rng = self._episode_rng
+        taken = [(np.asarray(xy, float), r) for xy, r in self._task_footprints()]
+        (x0, x1), (y0, y1) = DISTRACTOR_REGION
+        for built in self.distractors:
+            for _ in range(max_tries):
+                xy = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
+                if all(np.linalg.norm(xy - c) >= self.distractor_clearance for c, _ in taken):
+                    break
+            else:
+                raise RuntimeError("could not place a distractor with the required clearance")
+            yaw = rng.uniform(-np.pi, np.pi)
+            q = _yaw_quat(yaw, built.spec.upright_q)
+            built.entity.set_pose(sapien.Pose(p=[xy[0], xy[1], built.spec.rest_z], q=q))
+            taken.append((xy, built.spec.footprint_radius))
+
+
+def _yaw_quat(yaw: float, upright_q) -> list[float]:
+    """Compose a rotation about world z with the asset's upright orientation (wxyz)."""
+    from transforms3d.quaternions import qmult
+
+    return list(qmult([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)], list(upright_q)))

@@ -1,0 +1,60 @@
+"""Building a RoboReel env from config (the `_target_` of `conf/env`)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import gymnasium as gym
+
+from roboreel.tasks.base import TASKS
+from roboreel.tasks.robot import ROBOT_UIDS
+
+os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
+
+
+def resolve_robot_visuals(robot_visuals: str) -> str:
+    """`auto` means low-poly visuals without a CUDA device (CPU rendering), full ones with."""
+    if robot_visuals == "auto":
+        import torch
+
+        return "original" if torch.cuda.is_available() else "lowpoly"
+    if robot_visuals not in ROBOT_UIDS:
+        raise ValueError(f"robot_visuals must be auto, {' or '.join(ROBOT_UIDS)}; got {robot_visuals!r}")
+    return robot_visuals
+
+
+def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
+             camera_height: int = 224, distract: bool = False, robot_visuals: str = "auto",
+             max_episode_steps: int | None = None, env_kwargs: dict | None = None,
+             assets: dict | None = None, obs_mode: str | None = None) -> gym.Env:
+    """Create the ManiSkill env of a RoboReel task.
+
+    Args:
+        task: task id (see `roboreel.tasks.TASKS`).
+        cameras: cameras to render; none means no rendering at all (obs_mode "none").
+        camera_width, camera_height: sensor resolution.
+        distract: add distractors (and so use the distracted bank).
+        robot_visuals: "auto", "lowpoly" or "original".
+        max_episode_steps: horizon; defaults to the task's registered value.
+        env_kwargs: task parameters (tolerances, sizes) passed to the env class.
+        assets: per-object builder overrides (callables taking scene and name).
+        obs_mode: ManiSkill observation mode; defaults to "rgb" with cameras, else "none".
+    """
+    cls = TASKS.get(task)
+    kwargs = dict(env_kwargs or {})
+    if assets:
+        kwargs["assets"] = assets
+    return gym.make(
+        cls.ENV_ID,
+        obs_mode=obs_mode or ("rgb" if cameras else "none"),
+        control_mode="pd_joint_pos",
+        robot_uids=ROBOT_UIDS[resolve_robot_visuals(robot_visuals)],
+        cameras=tuple(cameras),
+        camera_width=camera_width,
+        camera_height=camera_height,
+        distract=distract,
+        max_episode_steps=max_episode_steps or cls.MAX_EPISODE_STEPS,
+        render_mode=None,
+        **kwargs,
+    )

@@ -1,0 +1,87 @@
+"""The RoboReel Panda: ManiSkill's Panda with the wrist camera, in two visual variants.
+
+`roboreel_panda` renders ManiSkill's full visual meshes (about 135k triangles, which
+dominate CPU render time); `roboreel_panda_lowpoly` renders each link with that link's own
+collision geometry (meshes and boxes, with their origins), measured 3-4x faster on a CPU.
+Physics, kinematics and planning are identical: only `<visual>` elements differ. Which
+variant rendered a result is recorded in every record (`versions.robot_visuals`).
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from mani_skill import PACKAGE_ASSET_DIR
+from mani_skill.agents.registration import register_agent
+from mani_skill.agents.robots.panda.panda import Panda
+
+_SOURCE_URDF = Path(PACKAGE_ASSET_DIR) / "robots/panda/panda_v3.urdf"  # has the camera mount
+ROBOT_UIDS = {"original": "roboreel_panda", "lowpoly": "roboreel_panda_lowpoly"}
+# Colours of the real arm: white links, grey hand, dark fingers and camera.
+_LINK_RGBA = {"panda_leftfinger": "0.15 0.15 0.15 1", "panda_rightfinger": "0.15 0.15 0.15 1",
+              "panda_hand": "0.85 0.85 0.85 1", "camera_link": "0.2 0.2 0.22 1"}
+_DEFAULT_RGBA = "0.93 0.93 0.93 1"
+
+
+def cache_dir() -> Path:
+    """The folder where roboreel writes generated files (URDFs, meshes)."""
+    return Path(os.environ.get("ROBOREEL_CACHE", Path.home() / ".cache" / "roboreel"))
+
+
+def lowpoly_urdf(source: Path = _SOURCE_URDF) -> Path:
+    """Write (once) and return a copy of the Panda URDF whose visuals are its collision shapes."""
+    out = cache_dir() / "robots" / f"{source.stem}_lowpoly.urdf"
+    if out.exists() and out.stat().st_mtime >= source.stat().st_mtime:
+        return out
+    tree = ET.parse(source)
+    for link in tree.getroot().iter("link"):
+        collisions = link.findall("collision")
+        if not collisions:
+            continue
+        for visual in link.findall("visual"):
+            link.remove(visual)
+        for col in collisions:
+            vis = ET.SubElement(link, "visual")
+            for child in col:
+                vis.append(_copy(child))
+            mat = ET.SubElement(vis, "material", name=f"{link.get('name')}_flat")
+            ET.SubElement(mat, "color", rgba=_LINK_RGBA.get(link.get("name"), _DEFAULT_RGBA))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for mesh in tree.getroot().iter("mesh"):
+        # Relative to the new file: mplib joins mesh paths onto the URDF's folder, absolute or not.
+        target = (source.parent / mesh.get("filename")).resolve()
+        mesh.set("filename", os.path.relpath(target, out.parent.resolve()))
+    tmp = out.with_suffix(".tmp")
+    tree.write(tmp)
+    (out.with_suffix(".srdf")).write_text(source.with_suffix(".srdf").read_text())
+    os.replace(tmp, out)
+    return out
+
+
+def _copy(elem: ET.Element) -> ET.Element:
+    new = ET.Element(elem.tag, dict(elem.attrib))
+    new.text, new.tail = elem.text, elem.tail
+    for child in elem:
+        new.append(_copy(child))
+    return new
+
+
+@register_agent()
+class RoboReelPanda(Panda):
+    """Franka Panda with ManiSkill's full visual meshes and the wrist camera mount."""
+
+    uid = ROBOT_UIDS["original"]
+    urdf_path = str(_SOURCE_URDF)
+
+
+@register_agent()
+class RoboReelPandaLowPoly(Panda):
+    """Franka Panda rendered with its collision geometry as visuals (fast CPU rendering)."""
+
+    uid = ROBOT_UIDS["lowpoly"]
+
+    def __init__(self, *args, **kwargs):
+        self.urdf_path = str(lowpoly_urdf())
+        super().__init__(*args, **kwargs)

@@ -1,0 +1,22 @@
+"""RoboReel's entry point: compose the config, then `roboreel.run(cfg)`.
+
+    python run.py -m suite=ND policy=oracle task=pick_cube    # one cell: 3 runs, then the ND table
+    python run.py suite=ND policy=oracle eval.run=1            # one run, one job
+"""
+
+import hydra
+from omegaconf import DictConfig
+
+import roboreel
+from roboreel.config import register_configs
+
+register_configs()
+
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="config")
+def main(cfg: DictConfig) -> float:
+    return roboreel.run(cfg)
+
+
+if __name__ == "__main__":
+    main()

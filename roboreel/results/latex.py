@@ -1,0 +1,224 @@
+"""``table.tex`` in the paper's shape (booktabs, ``c|c|c...``, rows grouped by family).
+
+Marking, per column and per setting: the best value over non-reference rows is
+``\\best`` (red bold); a family's best, when it is not the column's best, is ``\\bm``
+(bold); ties are all marked; a column whose best is 0.0 and a family whose best is 0.0
+get no mark. Values compare as displayed (one decimal). Reference rows (oracle, random,
+zero) sit in their own group at the bottom and take no part. Incomplete cells count.
+
+The file defines ``\\best`` with ``\\providecommand`` and otherwise needs only booktabs,
+multirow, makecell, graphicx, bm and xcolor, so it can be ``\\input`` into a table float.
+
+Escaping rule: a display name is LaTeX, so math (``$\\pi_{0.5}$``), commands
+(``~\\cite{pi05}``) and braces pass through untouched; only ``_ & % #`` standing at the
+top level outside math and not already escaped are escaped, so a plain id such as
+``zero_action`` or a name like ``A & B`` works as well.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from roboreel.results.stats import round_1
+from roboreel.results.tables import (
+    STATUS_EVALUATED,
+    STATUS_MISSING,
+    STATUS_NA,
+    family_rank,
+    split_label,
+)
+
+MACROS = r"\providecommand{\best}[1]{\textcolor{red}{\bm{#1}}}"
+FAMILY_TITLES = {
+    "explicit": ("Explicit", "Representation"),
+    "implicit": ("Implicit", "Representation"),
+    "pose_defined": ("Pose", "Defined"),
+    "reference": ("Reference",),
+}
+SETTING_TITLES = {"clean": "Without distractors", "distract": "With distractors"}
+STAND_IN_NOTE = (
+    "Evaluated with simulator-rendered stand-in demonstrations, not the real human videos."
+)
+LOWPOLY_NOTE = "Robot rendered with its collision meshes as visuals."
+_ESCAPED = frozenset("_&%#")
+
+
+def escape_latex(text: str) -> str:
+    """Escape ``_ & % #`` outside math and braces, leaving LaTeX markup as it is.
+
+    Args:
+        text: a display name, e.g. ``zero_action`` or ``VLM + $\\pi_{0.5}$~\\cite{pi05}``.
+
+    Returns:
+        Text safe in a tabular cell, e.g. ``zero\\_action``.
+    """
+    out, depth, in_math, previous = [], 0, False, ""
+    for char in text:
+        if previous == "\\":
+            out.append(char)  # an escaped character or a command's first letter
+            previous = "" if char == "\\" else char
+            continue
+        if char == "$":
+            in_math = not in_math
+        elif char == "{":
+            depth += 1
+        elif char == "}":
+            depth = max(0, depth - 1)
+        elif char in _ESCAPED and depth == 0 and not in_math:
+            out.append("\\")
+        out.append(char)
+        previous = char
+    return "".join(out)
+
+
+def column_marks(block: pd.DataFrame) -> dict[tuple[str, str], str]:
+    """Which cells of one setting are marked.
+
+    Args:
+        block: the table frame's rows of one label.
+
+    Returns:
+        ``(policy, task) -> "best" | "family"`` for the marked cells.
+    """
+    scored = block[(block["status"] == STATUS_EVALUATED) & (block["family"] != "reference")]
+    shown = scored["mean"].map(lambda m: float(round_1(m)))
+    marks: dict[tuple[str, str], str] = {}
+    for task, index in scored.groupby("task").groups.items():
+        top = shown[index].max()
+        if not top > 0:
+            continue
+        for in_family in scored.loc[index].groupby("family").groups.values():
+            family_top = shown[in_family].max()
+            if not family_top > 0:
+                continue
+            kind = "best" if family_top == top else "family"
+            for i in in_family:
+                if shown[i] == family_top:
+                    marks[(scored.at[i, "policy"], task)] = kind
+    return marks
+
+
+def cell_latex(row: pd.Series, mark: str | None = None) -> str:
+    """One cell: ``$98.3 \\pm 1.7$``, marked, with ``^{\\dagger}`` / ``^{\\ddagger}``.
+
+    Args:
+        row: the cell's row of the table frame.
+        mark: ``"best"``, ``"family"`` or ``None``.
+
+    Returns:
+        The cell's LaTeX; ``N/A`` or ``--`` for cells without records.
+    """
+    if row["status"] == STATUS_NA:
+        return "N/A"
+    if row["status"] == STATUS_MISSING:
+        return "--"
+    body = round_1(row["mean"])
+    if not math.isnan(row["sem"]):
+        body += rf" \pm {round_1(row['sem'])}"
+    if mark == "best":
+        body = rf"\best{{{body}}}"
+    elif mark == "family":
+        body = rf"\bm{{{body}}}"
+    marks = ("" if row["complete"] else r"\dagger") + (r"\ddagger" if row["n_errors"] else "")
+    return f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
+
+
+def _family_label(family: str, n_rows: int) -> str:
+    words = FAMILY_TITLES.get(family) or tuple(family.replace("_", " ").title().split())
+    cell = r"\\".join(rf"\textbf{{{escape_latex(w)}}}" for w in words)
+    return rf"\multirow{{{n_rows}}}{{*}}{{\makecell{{{cell}}}}}"
+
+
+def _block_lines(block: pd.DataFrame, tasks: list[str]) -> list[str]:
+    marks = column_marks(block)
+    families = sorted(block["family"].unique(), key=lambda f: (family_rank(f), f))
+    lines: list[str] = []
+    for number, family in enumerate(families):
+        rows = block[block["family"] == family]
+        policies = list(dict.fromkeys(rows["policy"]))  # the frame's display order
+        lines.append(r"\midrule" if number else "")
+        for position, policy in enumerate(policies):
+            cells = rows[rows["policy"] == policy].set_index("task")
+            values = [cell_latex(cells.loc[t], marks.get((policy, t))) for t in tasks]
+            lead = _family_label(family, len(policies)) if position == 0 else ""
+            name = escape_latex(str(cells["display_name"].iloc[0]))
+            # No blank lines: the paragraph break they make is not wanted inside a tabular.
+            lines += [lead] if lead else []
+            lines.append(f"    & {name}\n    & " + " & ".join(values) + r" \\")
+    return [line for line in lines if line]
+
+
+def _header_lines(frame: pd.DataFrame, tasks: list[str]) -> list[str]:
+    headers = frame.drop_duplicates("task").set_index("task")["task_display"]
+    cells = []
+    for task in tasks:
+        parts = [escape_latex(part) for part in str(headers[task]).split("\\\\")]
+        cells.append(r"\makecell{" + "\\\\".join(parts) + "}")
+    spec = "c|c|" + "c" * len(tasks)
+    return [
+        rf"\begin{{tabular}}{{{spec}}}",
+        r"\toprule",
+        "Model Family & Model & " + " & ".join(cells) + r" \\",
+        r"\midrule",
+    ]
+
+
+def _footnotes(frame: pd.DataFrame) -> list[str]:
+    evaluated = frame[frame["status"] == STATUS_EVALUATED]
+    notes = []
+    if not evaluated["complete"].all():
+        runs = int(frame["expected_runs"].iloc[0])
+        notes.append(
+            rf"$^\dagger$ Incomplete: fewer than {runs} evaluation runs recorded; "
+            "mean and SEM are over the runs found."
+        )
+    if evaluated["sem"].isna().any():
+        notes.append("A cell with a single run shows no SEM.")
+    errors = int(evaluated["n_errors"].sum())
+    if errors:
+        notes.append(
+            rf"$^\ddagger$ {errors} rollout{'s' if errors != 1 else ''} ended in an error "
+            "(policy or environment) and count as failures."
+        )
+    if evaluated["n_stand_in"].sum():
+        notes.append(STAND_IN_NOTE)
+    if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():
+        notes.append(LOWPOLY_NOTE)
+    return notes
+
+
+def render_latex(frame: pd.DataFrame) -> str:
+    """The ``table.tex`` text of one table frame.
+
+    Args:
+        frame: a table frame (``build_table_frame``); several labels become setting
+            blocks, each under its own header row and marked on its own.
+
+    Returns:
+        LaTeX: the macro definitions, ``\\resizebox{\\textwidth}{!}{tabular}`` and
+        footnotes in a ``\\footnotesize`` paragraph.
+    """
+    tasks = sorted(frame["task"].unique())
+    labels = list(dict.fromkeys(frame["label"]))
+    lines = [
+        f"% Written by roboreel.results ({', '.join(labels)}); regenerate, do not edit.",
+        MACROS,
+    ]
+    lines += [r"\resizebox{\textwidth}{!}{%", *_header_lines(frame, tasks)]
+    for number, label in enumerate(labels):
+        if len(labels) > 1:
+            setting = split_label(label)[1]
+            title = escape_latex(SETTING_TITLES.get(setting, label))
+            lines += [r"\midrule"] if number else []
+            lines += [
+                rf"\multicolumn{{{len(tasks) + 2}}}{{c}}{{\textit{{{title}}}}} \\",
+                r"\midrule",
+            ]
+        lines += _block_lines(frame[frame["label"] == label], tasks)
+    lines += [r"\bottomrule", r"\end{tabular}%", "}"]
+    notes = _footnotes(frame)
+    if notes:
+        lines += [r"{\par\footnotesize", *(note + r"\par" for note in notes), "}"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,155 @@
+"""Reading rollout records: ``<results_dir>/<label>/<policy>/<task>/run<K>.jsonl``.
+
+One JSON object per line, one line per finished rollout. The reader needs only
+``task``, ``suite``, ``policy``, ``run`` and ``success`` (and uses ``rollout``,
+``failure_reason``, ``demo_stand_in`` and ``versions.robot_visuals`` when present). The
+folders decide a record's cell (label, policy, task), since the policy metadata and the
+tables are found by folder; a file whose records name another suite, policy or task is
+counted where it lies, with a ``RecordWarning``. ``run`` falls back to the file name.
+A line that is not valid JSON (a job killed mid-write leaves a truncated last line) is
+skipped with a ``RecordWarning``. Lines repeating a ``(run, rollout)`` pair of a cell keep
+the last one, as a resumed job that rewrote a rollout intends.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+
+import pandas as pd
+
+RECORD_COLUMNS = (
+    "label",
+    "policy",
+    "task",
+    "run",
+    "rollout",
+    "success",
+    "failure_reason",
+    "demo_stand_in",
+    "robot_visuals",
+    "file",
+    "line",
+)
+ERROR_REASONS = frozenset({"policy_error", "env_error"})
+RUN_FILE_PATTERN = re.compile(r"run(\d+)\.jsonl$")
+
+
+class RecordWarning(UserWarning):
+    """A record line was skipped (truncated or not JSON)."""
+
+
+def record_files(results_dir: Path, labels: Iterable[str] | None = None) -> list[Path]:
+    """All ``run<K>.jsonl`` files under a results folder, sorted.
+
+    Args:
+        results_dir: the results folder.
+        labels: suite label folders to read; ``None`` reads all.
+
+    Returns:
+        The files, in a stable order (so "keep the last duplicate" is reproducible).
+    """
+    wanted = None if labels is None else set(labels)
+    files = [
+        path
+        for path in Path(results_dir).glob("*/*/*/run*.jsonl")
+        if RUN_FILE_PATTERN.search(path.name) and (wanted is None or path.parts[-4] in wanted)
+    ]
+    return sorted(files, key=lambda p: (p.parts[-4:-1], int(RUN_FILE_PATTERN.search(p.name)[1])))
+
+
+def _parse_lines(path: Path) -> list[tuple[int, dict]]:
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    parsed = []
+    for number, text in enumerate(lines, start=1):
+        if not text.strip():
+            continue
+        try:
+            record = json.loads(text)
+        except json.JSONDecodeError:
+            where = "truncated last line" if number == len(lines) else "line that is not JSON"
+            warnings.warn(f"{path}:{number}: skipping {where}", RecordWarning, stacklevel=4)
+            continue
+        if not isinstance(record, dict):
+            warnings.warn(f"{path}:{number}: skipping non-object line", RecordWarning, stacklevel=4)
+            continue
+        parsed.append((number, record))
+    return parsed
+
+
+def _record_row(record: dict, path: Path, number: int) -> dict:
+    if "success" not in record:
+        raise ValueError(f"{path}:{number}: record has no 'success' key")
+    versions = record.get("versions") if isinstance(record.get("versions"), dict) else {}
+    run = record.get("run")
+    rollout = record.get("rollout")
+    return {
+        "run": int(run) if run is not None else int(RUN_FILE_PATTERN.search(path.name)[1]),
+        "rollout": int(rollout) if rollout is not None else None,
+        "success": bool(record["success"]),
+        "failure_reason": record.get("failure_reason"),
+        "demo_stand_in": record.get("demo_stand_in"),
+        "robot_visuals": versions.get("robot_visuals"),
+        "line": number,
+    }
+
+
+def _read_file(path: Path) -> list[dict]:
+    """A file's rows; the folders name the cell, and a record that disagrees is flagged."""
+    label, policy, task = path.parts[-4:-1]
+    where = {"suite": label, "policy": policy, "task": task}
+    rows, disagreeing = [], set()
+    for number, record in _parse_lines(path):
+        disagreeing |= {k for k, v in where.items() if record.get(k) not in (None, v)}
+        rows.append(
+            {
+                "label": label,
+                "policy": policy,
+                "task": task,
+                "file": str(path),
+                **_record_row(record, path, number),
+            }
+        )
+    if disagreeing:
+        warnings.warn(
+            f"{path}: records name another {', '.join(sorted(disagreeing))} than "
+            "their folders; counted where they lie",
+            RecordWarning,
+            stacklevel=3,
+        )
+    return rows
+
+
+def _drop_duplicates(frame: pd.DataFrame) -> pd.DataFrame:
+    # Only records that name their rollout can be recognised as repeats.
+    keyed = frame["rollout"].notna()
+    deduped = frame[keyed].drop_duplicates(
+        subset=["label", "policy", "task", "run", "rollout"], keep="last"
+    )
+    return pd.concat([deduped, frame[~keyed]]).sort_index()
+
+
+def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -> pd.DataFrame:
+    """Read every rollout record under a results folder.
+
+    Args:
+        results_dir: the results folder (``<results_dir>/<label>/<policy>/<task>/run<K>.jsonl``).
+        labels: suite label folders to read; ``None`` reads all.
+
+    Returns:
+        One row per rollout with the columns ``RECORD_COLUMNS``; ``rollout`` is a
+        nullable integer, ``failure_reason`` / ``demo_stand_in`` / ``robot_visuals`` are
+        ``None`` where the record does not say.
+
+    Raises:
+        ValueError: a record has no ``success`` key.
+    """
+    rows = [row for path in record_files(Path(results_dir), labels) for row in _read_file(path)]
+    frame = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
+    frame = frame.astype({"run": "int64", "rollout": "Int64", "success": "bool", "line": "int64"})
+    for column in ("failure_reason", "demo_stand_in", "robot_visuals"):
+        frame[column] = frame[column].astype(object).where(frame[column].notna(), None)
+    return _drop_duplicates(frame).reset_index(drop=True)

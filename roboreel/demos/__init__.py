@@ -1,0 +1,74 @@
+"""RoboReel human demonstrations: the on-disk layout, reading, writing, frame selection.
+
+* `layout`: the documented layout (also in LAYOUT.md), splits, `check_dataset`.
+* `DemoWriter`: writes one demo atomically (used by the stand-in generator).
+* `DemoDataset` / `Demo`: read demos; frames are decoded on request.
+* `uniform_indices` / `keyframe_indices`: which frames a video policy sees.
+* `KeyframeAnnotator`: keyframes from a VLM behind an OpenAI-compatible endpoint.
+
+Command line: ``python -m roboreel.demos {check,annotate,synth} ...``.
+"""
+
+from roboreel.demos.annotate import (
+    AnnotatorError,
+    KeyframeAnnotation,
+    KeyframeAnnotationError,
+    KeyframeAnnotator,
+    VLMEndpointError,
+    VLMNotConfiguredError,
+    parse_keyframe_answer,
+    save_keyframes,
+    vlm_frame_indices,
+)
+from roboreel.demos.dataset import Demo, DemoDataset, Keypoints, load_calibration
+from roboreel.demos.frames import (
+    keyframe_distance,
+    keyframe_indices,
+    keyframe_weights,
+    uniform_indices,
+)
+from roboreel.demos.layout import (
+    CAMERAS,
+    CONDITIONS,
+    FPS,
+    SPLIT,
+    DemoDataError,
+    check_dataset,
+    demo_dir,
+    format_ids,
+    parse_ids,
+    split_ids,
+)
+from roboreel.demos.writer import DemoWriter, write_calibration
+
+__all__ = [
+    "CAMERAS",
+    "CONDITIONS",
+    "FPS",
+    "SPLIT",
+    "AnnotatorError",
+    "Demo",
+    "DemoDataError",
+    "DemoDataset",
+    "DemoWriter",
+    "KeyframeAnnotation",
+    "KeyframeAnnotationError",
+    "KeyframeAnnotator",
+    "Keypoints",
+    "VLMEndpointError",
+    "VLMNotConfiguredError",
+    "check_dataset",
+    "demo_dir",
+    "format_ids",
+    "keyframe_distance",
+    "keyframe_indices",
+    "keyframe_weights",
+    "load_calibration",
+    "parse_ids",
+    "parse_keyframe_answer",
+    "save_keyframes",
+    "split_ids",
+    "uniform_indices",
+    "vlm_frame_indices",
+    "write_calibration",
+]

@@ -17,13 +17,20 @@ from omegaconf import DictConfig, OmegaConf
 
 
 log = logging.getLogger("roboreel")
-# Keys that never change a result: they are left out of the config hash.
-HASH_EXCLUDED = ("eval.run", "eval.progress_bar", "results_dir", "data.root", "overwrite", "logger", "workers")
+# Keys that never change a result: they are left out of the config hash. eval.rollouts only
+# says how many rollouts to run (a short run is a prefix of a long one), so it is out too.
+HASH_EXCLUDED = ("eval.run", "eval.rollouts", "eval.progress_bar", "results_dir", "data.root", "demos.root",
+                 "bank.data_dir", "overwrite", "logger", "workers")
 
 
-def config_hash(cfg: DictConfig) -> str:
-    """A short hash of the resolved config minus what does not change results."""
+def config_hash(cfg: DictConfig, bank_sha256: str = "") -> str:
+    """A short hash of the resolved config minus what does not change results.
+
+    Paths are left out, but the bank's own hash is put in: the same config evaluated on
+    another bank must not mix with these records.
+    """
     c = OmegaConf.to_container(cfg, resolve=True)
+    c["bank_sha256"] = bank_sha256
     c.pop("hydra", None)
     for dotted in HASH_EXCLUDED:
         node, *path = dotted.split(".")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import time
 
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -24,6 +25,22 @@ class PolicyCannotAttempt(RuntimeError):
     """The policy's config does not list the task: its cell is N/A."""
 
 
+def build(node, **kwargs):
+    """`hydra.utils.instantiate`, re-raising the constructor's own error (not Hydra's wrapper).
+
+    Our errors (a missing bank, an unknown name) carry the fix in their message; Hydra's
+    InstantiationException would bury it under its own text.
+    """
+    try:
+        return instantiate(node, **kwargs)
+    except InstantiationException as exc:
+        cause = exc.__cause__
+        if cause is None:
+            raise
+        cause.add_note(f"(while building {node.get('_target_', node)} from the config)")
+        raise cause from None
+
+
 class RunSession:
     """Everything one run needs, built from the config through `_target_`."""
 
@@ -36,11 +53,11 @@ class RunSession:
         tasks = cfg.policy.tasks
         if tasks is not None and self.task not in tasks:
             raise PolicyCannotAttempt(f"policy {cfg.policy.name} cannot attempt {self.task} (it attempts {list(tasks)})")
-        self.bank = instantiate(cfg.bank, task=self.task, distract=self.distract)
-        self.policy = instantiate(cfg.policy.model)
-        self.demos = instantiate(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
-        assets = {k: instantiate(v) for k, v in (cfg.task.assets or {}).items()}
-        self.env = instantiate(
+        self.bank = build(cfg.bank, task=self.task, distract=self.distract)
+        self.policy = build(cfg.policy.model)
+        self.demos = build(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
+        assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
+        self.env = build(
             cfg.env, task=self.task, cameras=list(self.policy.cameras), distract=self.distract,
             max_episode_steps=cfg.task.max_episode_steps,
             env_kwargs=OmegaConf.to_container(cfg.task.env_kwargs, resolve=True), assets=assets,
@@ -48,7 +65,7 @@ class RunSession:
         root = results_root(cfg)
         write_policy_meta(root / self.label, cfg)
         self.records = RecordLog(record_path(root, self.label, cfg.policy.name, self.task, cfg.eval.run),
-                                 config_hash(cfg), overwrite=cfg.overwrite)
+                                 config_hash(cfg, self.bank.sha256), overwrite=cfg.overwrite)
         self.versions = self._versions()
 
     def _versions(self) -> dict:

@@ -119,13 +119,20 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
     def _load_scene(self, options: dict):
         self.table_scene = TableSceneBuilder(self, robot_init_qpos_noise=self.robot_init_qpos_noise)
         self.table_scene.build()
+        self.task_objects = {}
         self._load_task_objects(options)
         self._load_distractors(options)
 
     def build_object(self, key: str, default, **kwargs):
-        """Build a task object with its default builder, or the one given by config for `key`."""
+        """Build task object `key` with its default builder, or with the one config gives for it.
+
+        Every task object is kept in `self.task_objects` (key -> BuiltAsset): the distractor
+        spawner, the stand-in keypoint tracks and the oracles read it from there.
+        """
         builder = self.asset_overrides.get(key, default)
-        return builder(self.scene, name=key, **kwargs) if builder is default else builder(self.scene, name=key)
+        built = builder(self.scene, name=key, **kwargs) if builder is default else builder(self.scene, name=key)
+        self.task_objects[key] = built
+        return built
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
         with torch.device(self.device):
@@ -146,7 +153,7 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
 
     def _task_footprints(self) -> list[tuple[Any, float]]:
         """(xy centre, radius) of every task object after placement."""
-        raise NotImplementedError
+        return [(xy(b.entity), b.spec.footprint_radius) for b in self.task_objects.values()]
 
     def evaluate(self) -> dict:
         raise NotImplementedError

@@ -22,7 +22,7 @@ import numpy as np
 import sapien
 import torch
 
-from roboreel.tasks.base import RoboReelEnv, register_task, xy
+from roboreel.tasks.base import RoboReelEnv, register_task
 
 
 def _default_cube(scene, name, **kw):
@@ -51,9 +51,6 @@ class PickCubeEnv(RoboReelEnv):
         yaw = rng.uniform(-np.pi, np.pi)
         q = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         self.cube.set_pose(sapien.Pose(p=[p[0], p[1], self.cube_spec.rest_z], q=q))
-
-    def _task_footprints(self):
-        return [(xy(self.cube), self.cube_spec.footprint_radius)]
 
     def evaluate(self) -> dict:
         lift = self.cube.pose.p[:, 2] - self.cube_spec.half_size[2]

@@ -1,0 +1,28 @@
+# RoboReel: `make run` sets up (idempotent) and runs the main job; `make test` runs the tests.
+SHELL := /bin/bash
+PY := .venv/bin/python
+export XDG_RUNTIME_DIR ?= /tmp/roboreel-xdg
+export MS_SKIP_ASSET_DOWNLOAD_PROMPT := 1
+export PYTHONUNBUFFERED := 1
+
+.PHONY: setup run test test-all bench lint
+
+setup:
+	@mkdir -p $(XDG_RUNTIME_DIR)
+	@bash scripts/setup.sh
+
+# The embedded default: one real cell (pick_cube x ND x oracle): 3 runs x 20 rollouts, then the table.
+run: setup
+	$(PY) run.py -m suite=ND policy=oracle task=pick_cube
+
+test: setup
+	$(PY) -m pytest -m "not slow" -q
+
+test-all: setup
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) scripts/bench_runner.py
+
+lint: setup
+	.venv/bin/ruff check roboreel tests scripts run.py

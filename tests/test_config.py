@@ -1,0 +1,92 @@
+"""Every config node composes and instantiates; typos fail at composition."""
+
+from __future__ import annotations
+
+import pytest
+from hydra.errors import ConfigCompositionException, MissingConfigException
+from hydra.utils import instantiate
+from omegaconf.errors import ConfigKeyError
+
+from tests.conftest import REPO, run_py
+
+POLICIES = sorted(p.stem for p in (REPO / "conf/policy").glob("*.yaml"))
+SUITES = sorted(p.stem for p in (REPO / "conf/suite").glob("*.yaml"))
+TASK_CONFIGS = sorted(p.stem for p in (REPO / "conf/task").glob("*.yaml"))
+SWEEPS = sorted(p.stem for p in (REPO / "sweeps").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("policy", POLICIES)
+def test_every_policy_instantiates_with_metadata(compose, policy):
+    cfg = compose(f"policy={policy}")
+    assert cfg.policy.name == policy
+    assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference"}
+    model = instantiate(cfg.policy.model)
+    assert hasattr(model, "act") and hasattr(model, "cameras")
+
+
+def test_task_configs_match_registered_tasks(compose):
+    from roboreel.tasks import TASKS
+
+    assert TASK_CONFIGS == TASKS.names()
+    for task in TASK_CONFIGS:
+        cfg = compose(f"task={task}")
+        cls = TASKS.get(task)
+        assert cfg.task.max_episode_steps == cls.MAX_EPISODE_STEPS
+        assert cfg.task.max_episode_steps >= 2 * cfg.task.paper_oracle_steps
+
+
+@pytest.mark.parametrize("suite", SUITES)
+def test_every_suite_sweeps_every_task_and_three_runs(compose, suite):
+    from roboreel.tasks import TASKS
+
+    cfg = compose(f"suite={suite}", hydra_config=True)
+    params = cfg.hydra.sweeper.params
+    assert sorted(params["task"].split(",")) == TASKS.names()
+    assert params["eval.run"] == "0,1,2"
+
+
+@pytest.mark.parametrize("sweep", SWEEPS)
+def test_every_sweep_composes(compose, sweep):
+    cfg = compose(f"+sweep={sweep}", hydra_config=True)
+    assert cfg.hydra.sweeper.params
+
+
+def test_typo_in_eval_key_fails_at_composition(compose):
+    with pytest.raises(ConfigCompositionException):
+        compose("eval.rollout=3")
+
+
+def test_wrong_type_fails_at_composition(compose):
+    # The dataclass schema types every node: a value of the wrong type never composes.
+    for bad in ("eval.rollouts=twenty", "suite.distract=maybe", "policy.order=first"):
+        with pytest.raises(ConfigCompositionException):
+            compose(bad)
+
+
+def test_schema_rejects_unknown_keys_in_group_files(tmp_path, compose):
+    from omegaconf import OmegaConf
+
+    from roboreel.config import PolicyConfig
+
+    schema = OmegaConf.structured(PolicyConfig)
+    with pytest.raises(ConfigKeyError):
+        OmegaConf.merge(schema, {"name": "x", "famly": "implicit"})
+
+
+def test_unknown_group_option_lists_valid_ones(compose):
+    with pytest.raises(MissingConfigException) as err:
+        compose("suite=XX")
+    assert "ND" in str(err.value) and "WD" in str(err.value)
+
+
+def test_cli_unknown_suite_prints_hydra_options():
+    proc = run_py("suite=XX", timeout=120)
+    assert proc.returncode != 0
+    assert "Could not find 'suite/XX'" in proc.stderr and "ND" in proc.stderr
+
+
+def test_cli_help_and_cfg_job():
+    proc = run_py("--help", timeout=120)
+    assert proc.returncode == 0 and "suite: ED, ND, PD, WD" in proc.stdout
+    proc = run_py("--cfg", "job", "task=pick_cube", "eval.run=2", timeout=120)
+    assert proc.returncode == 0 and "run: 2" in proc.stdout

@@ -1,0 +1,127 @@
+"""The runner end to end on the real simulator: records, resume, refusals, errors, sweeps."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+import roboreel
+from roboreel.banks import BankError
+from roboreel.protocol.records import RECORD_KEYS, ConfigMismatchError
+from roboreel.registry import UnknownNameError
+from tests.conftest import REPO, run_py
+
+FAST = ("suite=PD", "suite.setting=clean", "eval.progress_bar=false")
+
+
+def _lines(path):
+    return [json.loads(x) for x in path.read_text().splitlines()]
+
+
+def test_oracle_run_writes_one_record_per_rollout(compose, tmp_path):
+    cfg = compose(*FAST, "policy=oracle", "eval.run=1", "eval.rollouts=3", f"results_dir={tmp_path}")
+    rate = roboreel.run(cfg)
+    recs = _lines(tmp_path / "PD-clean/oracle/pick_cube/run1.jsonl")
+    assert [r["bank_entry"] for r in recs] == [20, 21, 22]  # rollout i of run k: entry 20k + i
+    assert all(tuple(r) == RECORD_KEYS for r in recs)
+    assert all(r["success"] and r["failure_reason"] is None for r in recs)
+    assert rate == pytest.approx(100.0)
+    assert json.loads((tmp_path / "PD-clean/oracle/policy.json").read_text())["family"] == "reference"
+
+
+def test_crashing_policy_is_recorded_and_the_run_goes_on(compose, tmp_path):
+    cfg = compose(*FAST, "policy=zero", "+policy.model.crash_on=[1]", "eval.rollouts=3",
+                  "policy.model._target_=tests.policies.CrashingPolicy", "task.max_episode_steps=20",
+                  f"results_dir={tmp_path}")
+    roboreel.run(cfg)
+    recs = _lines(tmp_path / "PD-clean/zero/pick_cube/run0.jsonl")
+    assert [r["failure_reason"] for r in recs] == ["timeout", "policy_error", "timeout"]
+    assert "boom: simulated policy crash" in recs[1]["error"]
+    assert recs[1]["success"] is False
+
+
+def test_malformed_actions_are_a_policy_error(compose, tmp_path):
+    cfg = compose(*FAST, "policy=zero", "policy.model._target_=tests.policies.BadShapePolicy",
+                  "eval.rollouts=1", f"results_dir={tmp_path}")
+    roboreel.run(cfg)
+    (rec,) = _lines(tmp_path / "PD-clean/zero/pick_cube/run0.jsonl")
+    assert rec["failure_reason"] == "policy_error" and "(N, 8)" in rec["error"]
+
+
+def test_changed_config_is_refused_then_moved_aside(compose, tmp_path):
+    base = (*FAST, "policy=zero", "eval.rollouts=1", "task.max_episode_steps=10", f"results_dir={tmp_path}")
+    roboreel.run(compose(*base))
+    with pytest.raises(ConfigMismatchError, match="overwrite=true"):
+        roboreel.run(compose(*base[:-2], "task.max_episode_steps=11", base[-1]))
+    roboreel.run(compose(*base[:-2], "task.max_episode_steps=11", base[-1], "overwrite=true"))
+    run_dir = tmp_path / "PD-clean/zero/pick_cube"
+    assert len(list(run_dir.glob("run0.jsonl.*.bak"))) == 1
+    assert _lines(run_dir / "run0.jsonl")[0]["steps"] == 11
+
+
+def test_same_config_resumes_without_redoing(compose, tmp_path):
+    base = (*FAST, "policy=zero", "task.max_episode_steps=10", f"results_dir={tmp_path}")
+    roboreel.run(compose(*base, "eval.rollouts=2"))
+    path = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl"
+    first = path.read_text()
+    roboreel.run(compose(*base, "eval.rollouts=3"))  # a longer run extends the shorter one
+    text = path.read_text()
+    assert text.startswith(first) and len(text.splitlines()) == 3
+
+
+def test_killed_job_resumes_and_loses_nothing(tmp_path):
+    args = [*FAST, "policy=random", "eval.rollouts=6", "task.max_episode_steps=60", f"results_dir={tmp_path}"]
+    path = tmp_path / "PD-clean/random/pick_cube/run0.jsonl"
+    proc = subprocess.Popen([sys.executable, str(REPO / "run.py"), *args], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 2):
+        time.sleep(0.05)
+    proc.kill()
+    proc.wait()
+    before = path.read_text().splitlines()
+    assert 2 <= len(before) < 6
+    done = run_py(*args)
+    assert done.returncode == 0, done.stderr[-2000:]
+    after = path.read_text().splitlines()
+    assert after[: len(before)] == before
+    assert sorted(json.loads(x)["rollout"] for x in after) == list(range(6))
+
+
+def test_missing_bank_names_the_build_command(compose, tmp_path):
+    cfg = compose(*FAST, f"bank.data_dir={tmp_path}", f"results_dir={tmp_path}")
+    with pytest.raises(BankError, match="python -m roboreel.banks build task=pick_cube distract=false"):
+        roboreel.run(cfg)
+
+
+def test_unknown_task_lists_the_known_ones(compose, tmp_path):
+    cfg = compose(*FAST, "task.id=pick_cubes", f"results_dir={tmp_path}")
+    with pytest.raises(UnknownNameError, match="known tasks: .*pick_cube"):
+        roboreel.run(cfg)
+
+
+def test_multirun_aggregates_the_table(tmp_path):
+    proc = run_py("-m", *FAST, "policy=oracle", "eval.rollouts=2", f"results_dir={tmp_path}",
+                  f"hydra.sweep.dir={tmp_path}/multirun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    table = pd.read_csv(tmp_path / "PD/table.csv")
+    row = table[(table.policy == "oracle") & (table.task == "pick_cube")].iloc[0]
+    assert row.n_runs == 3 and row.n_rollouts == 6 and bool(row.complete)
+    assert (tmp_path / "PD/table.tex").read_text().count(r"\pm") >= 1
+    assert "PD table" in proc.stdout
+
+
+@pytest.mark.slow
+def test_submitit_local_launcher_runs_each_job_in_its_own_process(tmp_path):
+    proc = run_py("-m", *FAST, "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
+                  "hydra/launcher=submitit_local", f"results_dir={tmp_path}",
+                  f"hydra.sweep.dir={tmp_path}/multirun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert sorted(p.name for p in (tmp_path / "PD-clean/zero/pick_cube").glob("run*.jsonl")) == [
+        "run0.jsonl", "run1.jsonl", "run2.jsonl"]
+    assert (tmp_path / "PD/table.csv").exists()

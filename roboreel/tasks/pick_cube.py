@@ -10,7 +10,11 @@ Language: "Lift the cube above the table."
 - with `distract=True`, 1-2 distractors (see `roboreel.tasks.distractors`).
 
 **Success conditions:**
-- the cube's bottom face is at least `lift_height` (3 cm) above the table top.
+- the cube's bottom face is at least `lift_height` (3 cm) above the table top,
+- and the gripper holds it (`require_grasp`, on by default). The paper states only the
+  height; without the grasp a random policy that flicks the cube into the air "succeeds"
+  for one frame (measured: 5% of random rollouts on the bank), which no reader would call
+  lifting.
 
 **Progress reported:** `lift` (height of the cube's bottom above the table, m),
 `grasped` (the gripper holds the cube).
@@ -35,8 +39,9 @@ def _default_cube(scene, name, **kw):
 class PickCubeEnv(RoboReelEnv):
     """Lift the blue cube at least 3 cm above the table."""
 
-    def __init__(self, *args, lift_height=0.03, cube_half_size=0.025, spawn_half_extent=0.1, **kwargs):
-        self.lift_height = lift_height
+    def __init__(self, *args, lift_height=0.03, require_grasp=True, cube_half_size=0.025,
+                 spawn_half_extent=0.1, **kwargs):
+        self.lift_height, self.require_grasp = lift_height, require_grasp
         self.cube_half_size = cube_half_size
         self.spawn_half_extent = spawn_half_extent
         super().__init__(*args, **kwargs)
@@ -54,8 +59,8 @@ class PickCubeEnv(RoboReelEnv):
 
     def evaluate(self) -> dict:
         lift = self.cube.pose.p[:, 2] - self.cube_spec.half_size[2]
-        return dict(
-            success=lift >= self.lift_height,
-            lift=lift,
-            grasped=self.agent.is_grasping(self.cube),
-        )
+        grasped = self.agent.is_grasping(self.cube)
+        success = lift >= self.lift_height
+        if self.require_grasp:
+            success = success & grasped
+        return dict(success=success, lift=lift, grasped=grasped)

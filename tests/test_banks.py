@@ -1,0 +1,127 @@
+"""Evaluation banks: slicing, integrity checks, exact replay, oracle re-verification."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from roboreel.banks import BankError, EvaluationBank, entry_index, restore
+from roboreel.banks.bank import DATA_DIR, read_manifest
+
+SHIPPED = sorted(read_manifest())
+
+
+def test_slicing_follows_the_protocol():
+    assert [entry_index(k, i) for k, i in [(0, 0), (0, 19), (1, 0), (2, 19), (3, 0)]] == [0, 19, 20, 59, 60]
+    # Rollouts beyond 20 come after the paper's 60 entries, in order, run by run.
+    assert [entry_index(0, i, rollouts=25) for i in (19, 20, 24)] == [19, 60, 64]
+    assert entry_index(1, 20, rollouts=25) == 65
+    with pytest.raises(BankError):
+        entry_index(3, 20, rollouts=25)
+
+
+def test_asking_beyond_the_bank_is_a_clear_error():
+    bank = EvaluationBank("pick_cube", False)
+    assert len(bank) == 300
+    with pytest.raises(BankError, match="holds 300 entries; entry 300"):
+        bank.entry(300)
+
+
+def _copy_bank(tmp_path, key="pick_cube-clean"):
+    shutil.copy(DATA_DIR / f"{key}.npz", tmp_path)
+    manifest = {key: read_manifest()[key]}
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    return manifest
+
+
+def test_edited_bank_fails_its_hash(tmp_path):
+    _copy_bank(tmp_path)
+    with open(tmp_path / "pick_cube-clean.npz", "ab") as fh:
+        fh.write(b"\0")
+    with pytest.raises(BankError, match="does not match its manifest hash"):
+        EvaluationBank("pick_cube", False, data_dir=tmp_path)
+
+
+def test_bank_for_another_env_version_names_the_rebuild(tmp_path):
+    manifest = _copy_bank(tmp_path)
+    manifest["pick_cube-clean"]["env_version"] = 0
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BankError, match="env version 0.*build task=pick_cube distract=false size=300 fresh=true"):
+        EvaluationBank("pick_cube", False, data_dir=tmp_path)
+
+
+@pytest.mark.parametrize("key", SHIPPED)
+def test_every_shipped_bank_matches_its_manifest(key):
+    meta = read_manifest()[key]
+    bank = EvaluationBank(meta["task"], meta["distract"])
+    assert len(bank) == meta["entries"] == meta["admitted"] <= meta["attempted"]
+    seeds = [bank.entry(i).seed for i in range(len(bank))]
+    assert len(set(seeds)) == len(seeds) and min(seeds) >= meta["seed_start"]
+
+
+REPLAY = r"""
+import sys, json, numpy as np
+from roboreel.banks import EvaluationBank, restore
+from roboreel.tasks import make_env
+task, distract, index = sys.argv[1], sys.argv[2] == "1", int(sys.argv[3])
+actions = np.load(sys.argv[4])
+env = make_env(task, distract=distract)
+entry = EvaluationBank(task, distract).entry(index)
+restore(env, entry)
+for a in actions:
+    env.step(a)
+state = env.unwrapped.get_state_dict()
+flat = np.concatenate([t.numpy().ravel() for g in ("actors", "articulations") for t in state[g].values()])
+np.save(sys.argv[5], flat)
+"""
+
+
+def test_replay_is_exact_across_processes(tmp_path):
+    rng = np.random.default_rng(0)
+    low = np.array([-2.9, -1.76, -2.9, -3.07, -2.9, -0.02, -2.9, -1.0])
+    high = np.array([2.9, 1.76, 2.9, -0.07, 2.9, 3.75, 2.9, 1.0])
+    actions = rng.uniform(low, high, size=(30, 8)).astype(np.float32)
+    np.save(tmp_path / "a.npy", actions)
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"s{k}.npy"
+        subprocess.run([sys.executable, "-c", REPLAY, "pick_cube", "0", "7", str(tmp_path / "a.npy"), str(out)],
+                       check=True, capture_output=True)
+        outs.append(np.load(out))
+    assert np.array_equal(outs[0], outs[1])
+
+
+def test_restore_reproduces_the_recorded_state():
+    from roboreel.tasks import make_env
+
+    env = make_env("pick_cube")
+    entry = EvaluationBank("pick_cube", False).entry(3)
+    restore(env, entry)
+    state = env.unwrapped.get_state_dict()
+    for group in ("actors", "articulations"):
+        for name, value in state[group].items():
+            # PhysX re-derives the fixed robot root's pose (differences of ~1e-8 m); the
+            # replay test above shows the trajectories that follow are bit-identical.
+            np.testing.assert_allclose(value[0].numpy(), entry.state[f"{group}/{name}"], atol=1e-6)
+    env.close()
+
+
+@pytest.mark.parametrize("key", SHIPPED)
+def test_oracle_solves_a_sample_of_every_shipped_bank(key):
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+    from roboreel.tasks import make_env
+
+    meta = read_manifest()[key]
+    bank = EvaluationBank(meta["task"], meta["distract"])
+    env = make_env(meta["task"], distract=meta["distract"])
+    planner = None
+    for index in np.linspace(0, len(bank) - 1, 3).astype(int):
+        restore(env, bank.entry(int(index)))
+        planner = planner or PandaPlanner(env.unwrapped)
+        assert run_solver(env, SOLVERS.get(meta["task"]), planner)["success"], f"{key} entry {index}"
+    env.close()

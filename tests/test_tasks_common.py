@@ -1,0 +1,80 @@
+"""Properties every task must have: registration, version pin, clean layouts, distractors."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from roboreel.tasks import TASKS, make_env
+
+# sha256 (first 16 hex) of the state right after reset(seed=0), rounded to 1e-5. If this
+# fails, the scene or its randomization changed: bump the task's ENV_VERSION, rebuild its
+# banks (python -m roboreel.banks build task=<id> distract=<..> size=300 fresh=true), then
+# update the value here.
+STATE_HASHES = {
+    "pick_cube": "0f066c213cdb9d7d",
+}
+
+
+def state_hash(env) -> str:
+    state = env.unwrapped.get_state_dict()
+    parts = [f"{g}/{k}:" + ",".join(f"{x:.5f}" for x in np.round(t[0].numpy(), 5) + 0.0)
+             for g in ("actors", "articulations") for k, t in sorted(state[g].items())]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_state_after_reset_seed_0_is_pinned(task):
+    assert task in STATE_HASHES, f"add {task} to STATE_HASHES"
+    env = make_env(task)
+    env.reset(seed=0)
+    got = state_hash(env)
+    env.close()
+    assert got == STATE_HASHES[task], (
+        f"{task}: state after reset(seed=0) is {got}, pinned {STATE_HASHES[task]}: bump "
+        f"{TASKS.get(task).__name__}.ENV_VERSION, rebuild its banks, then update STATE_HASHES")
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_task_sheet_docstring(task):
+    doc = TASKS.get(task).__module__
+    import importlib
+
+    text = importlib.import_module(doc).__doc__ or ""
+    for heading in ("**Task description:**", "**Randomizations:**", "**Success conditions:**"):
+        assert heading in text, f"{task}: task sheet lacks {heading}"
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_random_actions_step_without_errors_and_layouts_are_clean(task):
+    env = make_env(task, max_episode_steps=15)
+    for seed in range(5):
+        env.reset(seed=seed, options=dict(reconfigure=True))
+        feet = env.unwrapped._task_footprints()
+        for i in range(len(feet)):
+            for j in range(i + 1, len(feet)):
+                (a, ra), (b, rb) = feet[i], feet[j]
+                assert np.linalg.norm(a - b) >= ra + rb - 1e-6, f"{task} seed {seed}: objects {i} and {j} overlap"
+        for _ in range(15):
+            _, _, _, _, info = env.step(env.action_space.sample())
+        assert "success" in info
+    env.close()
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_distractors_keep_clearance_and_override_reproduces_them(task):
+    env = make_env(task, distract=True)
+    base = env.unwrapped
+    for seed in range(4):
+        env.reset(seed=seed, options=dict(reconfigure=True))
+        assert 1 <= len(base.distractors) <= 2
+        objects = [c for c, _ in base._task_footprints()]
+        for d in base.distractors:
+            p = d.entity.pose.p[0, :2].numpy()
+            assert all(np.linalg.norm(p - c) >= 0.25 - 1e-6 for c in objects)
+    names = list(base.distractor_names)
+    env.reset(seed=123, options=dict(reconfigure=True, distractor_names=names))
+    assert base.distractor_names == names
+    env.close()

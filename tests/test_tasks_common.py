@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from roboreel.tasks import TASKS, make_env
 
-# sha256 (first 16 hex) of the state right after reset(seed=0), rounded to 1e-5. If this
-# fails, the scene or its randomization changed: bump the task's ENV_VERSION, rebuild its
-# banks (python -m roboreel.banks build task=<id> distract=<..> size=300 fresh=true), then
-# update the value here.
-STATE_HASHES = {
-    "pick_cube": "0f066c213cdb9d7d",
-}
+# tests/state_hashes/<task>.txt: sha256 (first 16 hex) of the state right after
+# reset(seed=0), rounded to 1e-5. If the test fails, the scene or its randomization
+# changed: bump the task's ENV_VERSION, rebuild its banks
+# (python -m roboreel.banks build task=<id> distract=<..> size=300 fresh=true), then
+# write the new value there.
+HASH_DIR = Path(__file__).parent / "state_hashes"
 
 
 def state_hash(env) -> str:
@@ -27,14 +27,16 @@ def state_hash(env) -> str:
 
 @pytest.mark.parametrize("task", TASKS.names())
 def test_state_after_reset_seed_0_is_pinned(task):
-    assert task in STATE_HASHES, f"add {task} to STATE_HASHES"
     env = make_env(task)
     env.reset(seed=0)
     got = state_hash(env)
     env.close()
-    assert got == STATE_HASHES[task], (
-        f"{task}: state after reset(seed=0) is {got}, pinned {STATE_HASHES[task]}: bump "
-        f"{TASKS.get(task).__name__}.ENV_VERSION, rebuild its banks, then update STATE_HASHES")
+    pin = HASH_DIR / f"{task}.txt"
+    assert pin.exists(), f"pin {task}: write {got} to {pin}"
+    want = pin.read_text().strip()
+    assert got == want, (
+        f"{task}: state after reset(seed=0) is {got}, pinned {want}: bump "
+        f"{TASKS.get(task).__name__}.ENV_VERSION, rebuild its banks, then update {pin}")
 
 
 @pytest.mark.parametrize("task", TASKS.names())

@@ -1,7 +1,17 @@
-"""Scripted oracle solvers, one per task, on mplib motion planning."""
+"""Scripted oracle solvers, one per task (a module named after it), on mplib planning.
 
-from roboreel.oracles import pick_cube  # noqa: F401  (registers its solver)
+Every solver module in this folder is imported here, so `SOLVERS` always lists them all.
+"""
+
+import importlib
+import pkgutil
+
 from roboreel.oracles.base import SOLVERS, OracleFailure, run_solver
 from roboreel.oracles.planner import PandaPlanner
+
+_INFRASTRUCTURE = {"base", "grasps", "planner", "templates"}
+for _mod in pkgutil.iter_modules(__path__):
+    if _mod.name not in _INFRASTRUCTURE and not _mod.name.startswith("_"):
+        importlib.import_module(f"{__name__}.{_mod.name}")
 
 __all__ = ["SOLVERS", "OracleFailure", "PandaPlanner", "run_solver"]

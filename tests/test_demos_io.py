@@ -153,7 +153,7 @@ def test_missing_demos_are_listed(root):
     assert isinstance(err.value, FileNotFoundError)
     assert "17 of 20 demos missing: ids 83-99" in msg
     assert "data.root=" in msg
-    assert f"python -m roboreel.demos synth task={TASK} condition=ND ids=83-99" in msg
+    assert f"python -m roboreel.demos synth task={TASK} condition=ND ids=83-99 root=" in msg
     with pytest.raises(DemoDataError, match="right.mp4"):
         check_dataset(root, TASK, "ND", [80], cameras=("front", "right"))
     with pytest.raises(DemoDataError, match="demo 081: missing left_depth.npz"):
@@ -213,8 +213,7 @@ def test_cli(root, capsys):
     assert "OK: 3 demos" in capsys.readouterr().out
     assert main(["check", str(root), TASK, "ND"]) == 1
     assert "ids 83-99" in capsys.readouterr().err
-    assert main(["synth", f"task={TASK}", "condition=ND", "ids=80-99"]) == 2
-    assert "not available yet" in capsys.readouterr().out
+    assert main(["synth", f"task={TASK}", "condition=XX"]) == 2  # bad arguments: no simulation
 
 
 def test_layout_doc_names_every_file():

@@ -129,13 +129,84 @@ def add_annotate(sub) -> None:
     p.set_defaults(func=run_annotate)
 
 
+SYNTH_KEYS = {
+    "task": "task id (required)",
+    "condition": "ND, WD or PD (required)",
+    "ids": "demo ids such as 80-99 or 3,5 (default: the eval split)",
+    "split": "train, eval or all (when ids= is not given)",
+    "root": "dataset root to write (default: <data.root>/human of conf/config.yaml)",
+    "data.root": "data.root as in run.py; demos go to <data.root>/human",
+    "width": "frame width (default 128)",
+    "height": "frame height (default 128)",
+    "cameras": f"comma-separated, of {','.join(CAMERAS)} (default: all)",
+    "depth": "true/false: write depth (default true)",
+    "keypoints": "true/false: write keypoints.npz (default: only for PD)",
+    "max_tries": "seeds tried per demo when the oracle fails (default 5)",
+}
+
+
+def parse_synth_overrides(items: list[str]) -> dict:
+    """``key=value`` overrides of `synth` -> the arguments of `synthesize` (ValueError if bad)."""
+    from roboreel.demos.layout import check_cameras, check_condition
+
+    o: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in SYNTH_KEYS:
+            raise ValueError(f"bad override {item!r}; known keys: {', '.join(SYNTH_KEYS)}")
+        o[key] = value
+    if "task" not in o or "condition" not in o:
+        raise ValueError("synth needs task=<task> and condition=<ND|WD|PD>")
+    if "root" in o:
+        root = Path(o["root"])
+    else:
+        from roboreel.config import DataConfig
+
+        root = Path(o.get("data.root", DataConfig.root)) / "human"  # as demos.root in conf
+    return dict(
+        root=root.expanduser(),
+        task=o["task"],
+        condition=check_condition(o["condition"]),
+        ids=parse_ids(o["ids"]) if "ids" in o else split_ids(o.get("split", "eval")),
+        width=int(o.get("width", 128)),
+        height=int(o.get("height", 128)),
+        cameras=check_cameras(o.get("cameras", ",".join(CAMERAS)).split(",")),
+        depth=parse_bool(o.get("depth", "true")),
+        keypoints=parse_bool(o["keypoints"]) if "keypoints" in o else None,
+        max_tries_per_demo=int(o.get("max_tries", 5)),
+    )
+
+
+def parse_bool(text: str) -> bool:
+    if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+        raise ValueError(f"expected true or false, got {text!r}")
+    return text.lower() in ("true", "1", "yes")
+
+
 def run_synth(args: argparse.Namespace) -> int:
-    print("synth: not available yet (the stand-in generator lands in roboreel/demos/synth.py)")
-    return 2
+    from roboreel.demos.synth import SynthesisError, synthesize
+
+    try:
+        kw = parse_synth_overrides(args.overrides)
+    except ValueError as e:
+        print(f"synth: {e}", file=sys.stderr)
+        return 2
+    where = f"{kw['task']}/{kw['condition']} ids {format_ids(kw['ids'])} under {kw['root']}"
+    print(f"synth: stand-in demos {where}, {kw['width']}x{kw['height']}", flush=True)
+    try:
+        written = synthesize(**kw, log=lambda line: print(line, flush=True))
+    except (SynthesisError, DemoDataError, ValueError, KeyError) as e:
+        print(f"synth: {e}", file=sys.stderr)
+        return 1
+    print(f"synth: wrote {len(written)}, {len(kw['ids']) - len(written)} were complete")
+    return 0
 
 
 def add_synth(sub) -> None:
-    p = sub.add_parser("synth", help="render stand-in demos from the simulator")
+    keys = "; ".join(f"{k}: {v}" for k, v in SYNTH_KEYS.items())
+    p = sub.add_parser(
+        "synth", help="render stand-in demos from the simulator (resumable)", description=keys
+    )
     p.add_argument("overrides", nargs="*", help="task=<task> condition=<cond> ids=80-99 ...")
     p.set_defaults(func=run_synth)
 

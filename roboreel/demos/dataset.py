@@ -158,7 +158,7 @@ class Demo:
         path = self.path / name
         if not path.is_file():
             raise DemoDataError(
-                f"{what} missing: {path}\n" + fix_hint(self.task, self.condition, [self.demo_id])
+                f"{what} missing: {path}\n" + fix_hint(self.task, self.condition, [self.demo_id], self.path.parents[2])
             )
         return path
 

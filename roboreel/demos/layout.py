@@ -189,13 +189,14 @@ def required_files(cameras: Sequence[str], depth: bool = False, keypoints: bool 
     return files
 
 
-def fix_hint(task: str, condition: str, ids: Iterable[int]) -> str:
+def fix_hint(task: str, condition: str, ids: Iterable[int], root=None) -> str:
     """The two ways to provide missing demos, as a sentence for error messages."""
+    where = f" root={root}" if root is not None else ""
     return (
         f"To fix: point data.root=/path/to/roboreel_demos at the real dataset (layout: "
         f"{LAYOUT_DOC}), or generate the stand-in set with\n"
         f"  python -m roboreel.demos synth task={task} condition={condition} "
-        f"ids={format_ids(ids)}"
+        f"ids={format_ids(ids)}{where}"
     )
 
 
@@ -257,7 +258,7 @@ def check_dataset(
         lines.append(f"  ... and {len(partial) - 20} more incomplete demos")
     if no_calib:
         lines.append(f"  calibration {Path(root) / CALIBRATION} missing")
-    lines.append(fix_hint(task, condition, missing or ids))
+    lines.append(fix_hint(task, condition, missing or ids, root))
     raise DemoDataError("\n".join(lines))
 
 

@@ -9,6 +9,9 @@ defaults:
   - eval: default
   - _self_
 
+# The ten tasks every suite sweeps (a comma list: Hydra's sweep syntax); task=... narrows it.
+benchmark_tasks: pick_cube
+
 results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
 overwrite: false            # true: move a run file made with another config aside (kept as .bak)
 
@@ -33,6 +36,14 @@ demos:
   generate_missing: ${data.generate_missing}
   cameras: [front]
   synth: {width: 128, height: 128}
+
+# VLM keyframe annotation (the paper: GPT-5.4-mini) through any OpenAI-compatible endpoint;
+# with no base_url it says so (offline runs use the ground-truth keyframes of the demos).
+annotator:
+  _target_: roboreel.demos.annotate.KeyframeAnnotator
+  base_url: null          # e.g. http://localhost:8000/v1
+  model: gpt-5.4-mini
+  api_key_env: OPENAI_API_KEY
 
 hydra:
   job:

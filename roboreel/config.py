@@ -97,6 +97,8 @@ class RoboReelConfig:
     bank: BankConfig = field(default_factory=BankConfig)
     demos: DemosConfig = field(default_factory=DemosConfig)
     data: DataConfig = field(default_factory=DataConfig)
+    annotator: Any = None
+    benchmark_tasks: str = "pick_cube"  # comma list swept by every suite
     results_dir: str = "results"
     overwrite: bool = False
 

@@ -9,5 +9,5 @@ suite:
 hydra:
   sweeper:
     params:
-      task: pick_cube
+      task: ${benchmark_tasks}
       eval.run: 0,1,2

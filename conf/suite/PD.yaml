@@ -12,6 +12,6 @@ suite:
 hydra:
   sweeper:
     params:
-      task: pick_cube
+      task: ${benchmark_tasks}
       eval.run: 0,1,2
       suite.setting: clean,distract

@@ -83,6 +83,8 @@ class RunSession:
         plan = run_plan(e.run, e.rollouts, e.runs, with_demos=self.demos is not None)
         self.bank.entry(max(s.bank_entry for s in plan))  # too small a bank fails before any rollout
         todo = [s for s in plan if s.rollout not in self.records.done]
+        if self.demos is not None:
+            self.demos.prepare(sorted({s.demo_id for s in plan}))
         if len(todo) < len(plan):
             log.info("resuming %s: %d of %d rollouts already recorded", self.records.path, len(plan) - len(todo), len(plan))
         bar = tqdm(todo, desc=f"{self.label}/{self.cfg.policy.name}/{self.task} run{e.run}",

@@ -15,7 +15,6 @@ from pathlib import Path
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig, OmegaConf
 
-
 log = logging.getLogger("roboreel")
 # Keys that never change a result: they are left out of the config hash. eval.rollouts only
 # says how many rollouts to run (a short run is a prefix of a long one), so it is out too.

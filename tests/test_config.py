@@ -41,7 +41,7 @@ def test_every_suite_sweeps_every_task_and_three_runs(compose, suite):
 
     cfg = compose(f"suite={suite}", hydra_config=True)
     params = cfg.hydra.sweeper.params
-    assert sorted(params["task"].split(",")) == TASKS.names()
+    assert sorted(params["task"].split(",")) == TASKS.names(), "update benchmark_tasks in conf/config.yaml"
     assert params["eval.run"] == "0,1,2"
 
 

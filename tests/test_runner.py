@@ -125,3 +125,30 @@ def test_submitit_local_launcher_runs_each_job_in_its_own_process(tmp_path):
     assert sorted(p.name for p in (tmp_path / "PD-clean/zero/pick_cube").glob("run*.jsonl")) == [
         "run0.jsonl", "run1.jsonl", "run2.jsonl"]
     assert (tmp_path / "PD/table.csv").exists()
+
+
+def test_pd_sweeps_both_settings_into_one_table(tmp_path):
+    proc = run_py("-m", "suite=PD", "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
+                  "eval.progress_bar=false", f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    recs = [json.loads(x) for p in tmp_path.glob("PD-*/zero/pick_cube/run*.jsonl") for x in p.read_text().splitlines()]
+    assert sorted({r["suite"] for r in recs}) == ["PD-clean", "PD-distract"] and len(recs) == 6
+    assert all(r["demo_id"] is None and r["demo_stand_in"] is None for r in recs)  # PD shows no video
+    table = pd.read_csv(tmp_path / "PD/table.csv")
+    assert sorted(table.setting.unique()) == ["clean", "distract"]
+    assert r"\multicolumn" in (tmp_path / "PD/table.tex").read_text()
+
+
+def test_ed_rollouts_are_shown_paired_wd_demos(compose, tmp_path):
+    cfg = compose("suite=ED", "policy=zero", "eval.rollouts=2", "eval.run=1", "task.max_episode_steps=5",
+                  "eval.progress_bar=false", f"data.root={tmp_path}/data", "demos.synth.width=32",
+                  "demos.synth.height=32", f"results_dir={tmp_path}")
+    roboreel.run(cfg)
+    recs = _lines(tmp_path / "ED/zero/pick_cube/run1.jsonl")
+    # Rollout i of run k: bank entry 20k + i of the distracted bank, demo 80 + i of the WD set.
+    assert [(r["bank_entry"], r["demo_id"]) for r in recs] == [(20, 80), (21, 81)]
+    assert all(r["demo_stand_in"] is True for r in recs)
+    assert sorted(p.name for p in (tmp_path / "data/human/pick_cube/WD").iterdir()) == ["080", "081"]
+    from roboreel.banks import EvaluationBank
+
+    assert recs[0]["versions"]["bank_sha256"] == EvaluationBank("pick_cube", True).sha256

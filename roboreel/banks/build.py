@@ -17,7 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from roboreel.banks.bank import DATA_DIR, MANIFEST, BankEntry, bank_key, read_manifest, restore, sha256
+from roboreel.banks.bank import (
+    DATA_DIR,
+    MANIFEST,
+    BankEntry,
+    bank_key,
+    read_manifest,
+    restore,
+    sha256,
+)
 from roboreel.seeds import BANK_SEED_START
 
 SETTLE_STEPS = 10  # a third of a second at 30 Hz: objects dropped at rest height stop moving
@@ -125,7 +133,7 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
                     attempted=attempted, admitted=len(entries), env_version=version,
                     mani_skill=mani_skill.__version__, seed_start=BANK_SEED_START,
                     seed_end=BANK_SEED_START + attempted - 1, sha256=sha256(path) if path.exists() else None,
-                    created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+                    created=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))
         _update_manifest(data_dir, key, meta)
         if attempted % 10 == 0 or len(entries) == size:
             log(f"[bank {key}] {len(entries)}/{size} admitted, {attempted} attempted, {time.time() - t0:.0f}s")

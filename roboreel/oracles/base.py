@@ -25,15 +25,17 @@ class OracleFailure(RuntimeError):
     """The oracle found no plan for a phase (the start state is then not admitted to a bank)."""
 
 
-def run_solver(env, solver: Solver, planner, stop_on_success: bool = True) -> dict:
+def run_solver(env, solver: Solver, planner, stop_on_success: bool = True, settle_steps: int = 15) -> dict:
     """Execute a solver on a (wrapped) env until it ends; returns success, steps and the reason.
 
-    Used by the bank builder and the oracle report; the evaluation runner instead drives
-    the oracle through the policy interface (`roboreel.policies.oracle`).
+    When the solver's phases are spent without success yet, the robot holds its pose for up
+    to `settle_steps` more steps (a released object may still be coming to rest), as the
+    oracle policy does during evaluation. Used by the bank builder and the oracle report;
+    the evaluation runner drives the oracle through the policy interface instead
+    (`roboreel.policies.oracle`).
     """
-    base = env.unwrapped
     steps, info, reason = 0, {}, None
-    gen = solver(base, planner)
+    gen = solver(env.unwrapped, planner)
     try:
         for chunk in gen:
             for action in chunk:
@@ -41,8 +43,14 @@ def run_solver(env, solver: Solver, planner, stop_on_success: bool = True) -> di
                 steps += 1
                 if (terminated and stop_on_success) or truncated:
                     gen.close()
-                    return dict(success=bool(info["success"]), steps=steps, reason="truncated" if truncated and not info["success"] else None)
+                    return dict(success=bool(info["success"]), steps=steps, reason=None if info["success"] else "horizon")
+        hold = np.hstack([planner.qpos()[:7], chunk[-1, 7]]).astype(np.float32) if steps else None
+        for _ in range(settle_steps if hold is not None and not info["success"] else 0):
+            _, _, terminated, truncated, info = env.step(hold)
+            steps += 1
+            if terminated or truncated:
+                break
     except OracleFailure as exc:
         reason = str(exc)
-    info = info or base.evaluate()
+    info = info or env.unwrapped.evaluate()
     return dict(success=bool(info["success"]), steps=steps, reason=reason)

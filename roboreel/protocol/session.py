@@ -16,7 +16,13 @@ from roboreel.policies.base import Episode
 from roboreel.protocol.cell import RolloutSpec, run_plan
 from roboreel.protocol.records import RecordLog, record_path
 from roboreel.protocol.rollout import run_episode
-from roboreel.runner import config_hash, results_root, suite_distract, suite_label, write_policy_meta
+from roboreel.runner import (
+    config_hash,
+    results_root,
+    suite_distract,
+    suite_label,
+    write_policy_meta,
+)
 
 log = logging.getLogger("roboreel")
 

@@ -62,5 +62,5 @@ def eval_demos(task: str, condition: str | None, root: str, generate_missing: bo
     """The `_target_` of `conf/demos`: None when the suite shows no demo (PD)."""
     if condition is None:
         return None
-    root_path = Path(to_absolute_path(str(root))).expanduser()
+    root_path = Path(to_absolute_path(str(Path(str(root)).expanduser())))  # ~ first: else it is made relative
     return EvalDemos(root_path, task, condition, cameras, generate_missing, synth)

@@ -9,7 +9,7 @@ import pkgutil
 from roboreel.oracles.base import SOLVERS, OracleFailure, run_solver
 from roboreel.oracles.planner import PandaPlanner
 
-_INFRASTRUCTURE = {"base", "grasps", "planner", "templates"}
+_INFRASTRUCTURE = {"articulated", "base", "grasps", "planner", "sequential", "templates"}  # shared helpers
 for _mod in pkgutil.iter_modules(__path__):
     if _mod.name not in _INFRASTRUCTURE and not _mod.name.startswith("_"):
         importlib.import_module(f"{__name__}.{_mod.name}")

@@ -44,9 +44,15 @@ class PandaPlanner:
         return self.env.agent.robot.get_qpos()[0].cpu().numpy()
 
     def screw(self, pose: sapien.Pose) -> np.ndarray | None:
-        """A straight-line (screw) path to `pose` (world frame), or None."""
-        for _ in range(2):  # mplib's screw occasionally fails once on a valid pose
-            res = self.planner.plan_screw(np.hstack([pose.p, pose.q]), self.qpos(), time_step=self.dt)
+        """A straight-line (screw) path to `pose` (world frame), or None.
+
+        mplib 0.1.1's screw planner fails deterministically at some exact distances (13.547 cm
+        fails where 13.54 and 13.56 succeed), so a failure is retried with the target nudged
+        by half a millimetre and a millimetre (still deterministic).
+        """
+        for dz in (0.0, 0.0005, -0.0005, 0.001, -0.001):
+            target = np.hstack([pose.p + [0.0, 0.0, dz], pose.q])
+            res = self.planner.plan_screw(target, self.qpos(), time_step=self.dt)
             if res["status"] == "Success":
                 return res["position"]
         return None

@@ -65,9 +65,11 @@ class DistractorMixin:
         taken = [(np.asarray(xy, float), r) for xy, r in self._task_footprints()]
         (x0, x1), (y0, y1) = DISTRACTOR_REGION
         for built in self.distractors:
+            r = built.spec.footprint_radius
             for _ in range(max_tries):
                 xy = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
-                if all(np.linalg.norm(xy - c) >= self.distractor_clearance for c, _ in taken):
+                # 25 cm between centres (the paper), and never on a large object's footprint.
+                if all(np.linalg.norm(xy - c) >= max(self.distractor_clearance, rc + r + 0.02) for c, rc in taken):
                     break
             else:
                 raise RuntimeError("could not place a distractor with the required clearance")

@@ -1,0 +1,15 @@
+id: close_drawer
+display_name: "Close\\Drawer"
+description: Close the bottom drawer.
+max_episode_steps: 370        # twice the paper's mean oracle length (185), rounded up to 10
+paper_oracle_steps: 185
+tags: [articulated]
+env_kwargs:
+  close_fraction: 0.5         # success: pushed in by at least half of the opening at reset
+  open_frac_range: [0.55, 0.9]  # the drawer's opening at reset, fraction of its 20 cm travel
+  cabinet_xy: [0.05, 0.3]     # nominal root xy (to the robot's left)
+  cabinet_xy_jitter: 0.02     # +- per axis
+  cabinet_yaw_deg: 60.0       # front half way between the robot and the table centre
+  cabinet_yaw_jitter_deg: 8.0
+  distractor_clearance: 0.36  # from the cabinet-and-drawer disc's centre (radius ~0.30)
+assets: {}                    # e.g. cabinet: {_target_: roboreel.assets.files.urdf_articulation, _partial_: true, urdf_path: ...}

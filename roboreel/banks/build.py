@@ -10,6 +10,7 @@ after every admitted entry, so a build can be stopped at any time and restarted.
 from __future__ import annotations
 
 import datetime as dt
+import fcntl
 import json
 import os
 import time
@@ -82,11 +83,14 @@ def _write(path: Path, entries: list[BankEntry]) -> None:
 
 
 def _update_manifest(data_dir: Path, key: str, meta: dict) -> None:
-    manifest = read_manifest(data_dir)
-    manifest[key] = meta
-    tmp = data_dir / (MANIFEST + ".tmp")
-    tmp.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
-    os.replace(tmp, data_dir / MANIFEST)
+    # Several builders (one per core) share the manifest: read-modify-write under a lock.
+    with open(data_dir / (MANIFEST + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        manifest = read_manifest(data_dir)
+        manifest[key] = meta
+        tmp = data_dir / f"{MANIFEST}.{os.getpid()}.tmp"
+        tmp.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
+        os.replace(tmp, data_dir / MANIFEST)
 
 
 def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None = None,

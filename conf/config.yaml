@@ -10,7 +10,7 @@ defaults:
   - _self_
 
 # The ten tasks every suite sweeps (a comma list: Hydra's sweep syntax); task=... narrows it.
-benchmark_tasks: pick_cube
+benchmark_tasks: bowl_in_plate,close_drawer,empty_basket,open_lid,pick_cube,press_toaster,push_cube,stack_cups,toys_in_basket,toys_in_drawer
 
 results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
 overwrite: false            # true: move a run file made with another config aside (kept as .bak)

@@ -98,7 +98,7 @@ class RoboReelConfig:
     demos: DemosConfig = field(default_factory=DemosConfig)
     data: DataConfig = field(default_factory=DataConfig)
     annotator: Any = None
-    benchmark_tasks: str = "pick_cube"  # comma list swept by every suite
+    benchmark_tasks: str = MISSING  # comma list swept by every suite (conf/config.yaml)
     results_dir: str = "results"
     overwrite: bool = False
 

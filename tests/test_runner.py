@@ -106,7 +106,7 @@ def test_unknown_task_lists_the_known_ones(compose, tmp_path):
 
 
 def test_multirun_aggregates_the_table(tmp_path):
-    proc = run_py("-m", *FAST, "policy=oracle", "eval.rollouts=2", f"results_dir={tmp_path}",
+    proc = run_py("-m", *FAST, "task=pick_cube", "policy=oracle", "eval.rollouts=2", f"results_dir={tmp_path}",
                   f"hydra.sweep.dir={tmp_path}/multirun")
     assert proc.returncode == 0, proc.stderr[-3000:]
     table = pd.read_csv(tmp_path / "PD/table.csv")
@@ -118,7 +118,7 @@ def test_multirun_aggregates_the_table(tmp_path):
 
 @pytest.mark.slow
 def test_submitit_local_launcher_runs_each_job_in_its_own_process(tmp_path):
-    proc = run_py("-m", *FAST, "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
+    proc = run_py("-m", *FAST, "task=pick_cube", "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
                   "hydra/launcher=submitit_local", f"results_dir={tmp_path}",
                   f"hydra.sweep.dir={tmp_path}/multirun")
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -128,7 +128,7 @@ def test_submitit_local_launcher_runs_each_job_in_its_own_process(tmp_path):
 
 
 def test_pd_sweeps_both_settings_into_one_table(tmp_path):
-    proc = run_py("-m", "suite=PD", "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
+    proc = run_py("-m", "suite=PD", "task=pick_cube", "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5",
                   "eval.progress_bar=false", f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
     assert proc.returncode == 0, proc.stderr[-3000:]
     recs = [json.loads(x) for p in tmp_path.glob("PD-*/zero/pick_cube/run*.jsonl") for x in p.read_text().splitlines()]

@@ -8,24 +8,14 @@ from __future__ import annotations
 import sys
 
 from roboreel.banks.bank import read_manifest
+from roboreel.cli import parse_key_values
 from roboreel.banks.build import build_bank
 
 BUILD_KEYS = {"task": str, "distract": "bool", "size": int, "data_dir": str, "fresh": "bool", "max_attempts": int}
 
 
 def _parse(args: list[str]) -> dict:
-    out = {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep or key not in BUILD_KEYS:
-            raise SystemExit(f"bad argument {arg!r}: expected key=value with key in {sorted(BUILD_KEYS)}")
-        kind = BUILD_KEYS[key]
-        if kind == "bool":
-            if value.lower() not in ("true", "false"):
-                raise SystemExit(f"{key} must be true or false, got {value!r}")
-            out[key] = value.lower() == "true"
-        else:
-            out[key] = kind(value)
+    out = parse_key_values(args, BUILD_KEYS, __doc__)
     if "task" not in out:
         raise SystemExit("task=<id> is required")
     return out

@@ -10,26 +10,16 @@ from __future__ import annotations
 
 import sys
 
+from roboreel.cli import parse_key_values
+
 COLLECT_KEYS = {"task": str, "distract": "bool", "n": int, "width": int, "height": int, "out": str,
                 "max_attempts": int}
 EXPORT_KEYS = {"repo_id": str}
 
 
 def parse_options(args: list[str], keys: dict) -> dict:
-    """``key=value`` arguments, typed by `keys` ("bool" takes true or false)."""
-    out = {}
-    for arg in args:
-        key, sep, value = arg.partition("=")
-        if not sep or key not in keys:
-            raise SystemExit(f"bad argument {arg!r}: expected key=value with key in {sorted(keys)}\n{__doc__}")
-        kind = keys[key]
-        if kind == "bool":
-            if value.lower() not in ("true", "false"):
-                raise SystemExit(f"{key} must be true or false, got {value!r}")
-            out[key] = value.lower() == "true"
-        else:
-            out[key] = kind(value)
-    return out
+    """``key=value`` arguments, typed by `keys`."""
+    return parse_key_values(args, keys, __doc__)
 
 
 def main(argv: list[str]) -> None:

@@ -8,8 +8,8 @@ from __future__ import annotations
 import sys
 
 from roboreel.banks.bank import read_manifest
-from roboreel.cli import parse_key_values
 from roboreel.banks.build import build_bank
+from roboreel.cli import parse_key_values
 
 BUILD_KEYS = {"task": str, "distract": "bool", "size": int, "data_dir": str, "fresh": "bool", "max_attempts": int}
 

@@ -35,7 +35,7 @@ demos:
   root: ${data.root}/human
   generate_missing: ${data.generate_missing}
   cameras: [front]
-  synth: {width: 128, height: 128}
+  synth: {width: 128, height: 128, cameras: [egocentric, front, left, right], depth: true}
 
 # VLM keyframe annotation (the paper: GPT-5.4-mini) through any OpenAI-compatible endpoint;
 # with no base_url it says so (offline runs use the ground-truth keyframes of the demos).

@@ -51,7 +51,12 @@ def snapshot(env, seed: int) -> BankEntry:
 
 def attempt(env, seed: int, solve_once) -> BankEntry | None:
     """Reset, settle, snapshot, restore and solve; the entry if the oracle succeeded."""
-    env.reset(seed=seed, options=dict(reconfigure=True))
+    from roboreel.tasks.base import LayoutError
+
+    try:
+        env.reset(seed=seed, options=dict(reconfigure=True))
+    except LayoutError:
+        return None  # this seed has no valid layout: rejected like an unsolved one
     settle(env)
     entry = snapshot(env, seed)
     restore(env, entry)

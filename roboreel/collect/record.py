@@ -264,8 +264,12 @@ def _attempt(env, solver, seed: int, out: Path, index: int, settings: dict, log,
     """Record seed `seed` as episode `index`; 1 if it was kept, 0 if the oracle failed."""
     start = time.perf_counter()
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{EPISODE_PREFIX}{index:06d}-", dir=out))
+    from roboreel.tasks.base import LayoutError
+
     try:
         result = record_episode(env, solver, seed, tmp, settings["cameras"])
+    except LayoutError as exc:  # no valid layout for this seed: rejected like an unsolved one
+        result = dict(success=False, reason=f"layout: {exc}")
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -331,10 +331,16 @@ def record_rollout(env, planner, solver, seed: int, sink, keypoints: bool) -> Ro
     action for `HOLD_FRAMES` steps.
     """
     from roboreel.oracles import OracleFailure
+    from roboreel.tasks.base import LayoutError
 
-    obs, _ = env.reset(seed=seed)
+    out = Rollout()
+    try:
+        obs, _ = env.reset(seed=seed)
+    except LayoutError as exc:  # no valid layout for this seed: the caller tries the next one
+        out.reason = f"layout: {exc}"
+        return out
     base = env.unwrapped
-    out, events = Rollout(), EventTracker(base)
+    events = EventTracker(base)
 
     def record(obs, action=None):
         sink(out.num_frames, obs)

@@ -72,7 +72,9 @@ class DistractorMixin:
                 if all(np.linalg.norm(xy - c) >= max(self.distractor_clearance, rc + r + 0.02) for c, rc in taken):
                     break
             else:
-                raise RuntimeError("could not place a distractor with the required clearance")
+                from roboreel.tasks.base import LayoutError
+
+                raise LayoutError(f"no place for distractor {built.spec.name} with the required clearance")
             yaw = rng.uniform(-np.pi, np.pi)
             q = _yaw_quat(yaw, built.spec.upright_q)
             built.entity.set_pose(sapien.Pose(p=[xy[0], xy[1], built.spec.rest_z], q=q))

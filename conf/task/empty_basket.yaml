@@ -1,0 +1,16 @@
+id: empty_basket
+display_name: "Empty\\Basket"
+description: Remove the two toys from the basket in any order.
+max_episode_steps: 1000       # twice the paper's mean oracle length (498), rounded up to 10
+paper_oracle_steps: 498
+tags: [long-horizon, pick-place]
+env_kwargs:
+  xy_margin: 0.0              # success: each toy's xy beyond the basket's inner rim radius plus this
+  rim_margin: 0.0             # ... or its origin this far above the rim
+  require_release: true       # ... and neither toy held by the gripper
+  spawn_x: [-0.05, 0.08]      # basket's xy rectangle (m): basket and toys wholly in view
+  spawn_y: [-0.12, 0.12]
+  toy_gap: 0.006              # free space between the two toys on the basket's floor
+  wall_margin: 0.004          # free space between a toy and the basket's inner wall
+  drop: 0.003                 # toys start this far above the floor and settle
+assets: {}                    # e.g. panda_toy: {_target_: roboreel.assets.files.mesh_actor, _partial_: true, visual_path: ...}

@@ -1,0 +1,92 @@
+"""empty_basket: take the panda toy and the elephant toy out of the basket, in any order.
+
+**Task description:** a round basket on the table holds the panda and the elephant soft
+toys. The Panda takes each toy out and puts it on the table. Language: "Remove the two
+toys from the basket in any order."
+
+**Randomizations:**
+- the basket's xy is uniform in the rectangle `spawn_x` x `spawn_y` (in front of the
+  robot; basket and toys wholly in the front camera's view: the arm at rest hides the
+  table behind x = -0.12 near y = 0), with a uniform random yaw;
+- the two toys lie on the basket's floor on opposite sides of its centre, along a uniform
+  random direction: each toy's centre is between `toy_gap` / 2 beyond its footprint radius
+  from the centre (so the two never touch) and `wall_margin` short of the inner wall; each
+  faces a uniform random way. They start `drop` (3 mm) above the floor and settle within
+  the bank builder's 10 settling steps;
+- the robot's rest pose gets Gaussian joint noise (`robot_init_qpos_noise`);
+- with `distract=True`, 1-2 distractors (see `roboreel.tasks.distractors`), at least
+  25 cm from the basket's centre (the toys lie within 6 cm of it, so at least 19 cm from
+  each toy).
+
+**Success conditions:** for each toy, the complement of toys_in_basket's test
+(`roboreel.tasks.toys_in_basket.toy_in_basket`): its xy (origin) is more than the
+basket's inner rim radius plus `xy_margin` (0) from the basket's centre, or its origin is
+more than `rim_margin` (0) above the rim; and, with `require_release` (on by default),
+the gripper holds neither toy (a toy held in the air above the basket has not been put
+anywhere yet).
+
+**Progress reported:** `panda_toy_out`, `elephant_toy_out` (each toy's test above),
+`toys_out` (how many, 0-2), `held` (the gripper holds a toy).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sapien
+import torch
+
+from roboreel.tasks.base import RoboReelEnv, register_task, xy
+from roboreel.tasks.stack_cups import yaw_quat
+from roboreel.tasks.toys_in_basket import TOYS, default_basket, default_toy, held_any, toy_in_basket
+
+
+@register_task("empty_basket", "RoboReel-EmptyBasket-v1", max_episode_steps=1000, version=1)
+class EmptyBasketEnv(RoboReelEnv):
+    """Both toys out of the basket."""
+
+    def __init__(self, *args, xy_margin=0.0, rim_margin=0.0, require_release=True,
+                 spawn_x=(-0.05, 0.08), spawn_y=(-0.12, 0.12), toy_gap=0.006, wall_margin=0.004,
+                 drop=0.003, **kwargs):
+        self.xy_margin, self.rim_margin, self.require_release = xy_margin, rim_margin, require_release
+        self.spawn_x, self.spawn_y = tuple(spawn_x), tuple(spawn_y)
+        self.toy_gap, self.wall_margin, self.drop = toy_gap, wall_margin, drop
+        super().__init__(*args, **kwargs)
+
+    def _load_task_objects(self, options: dict) -> None:
+        self.basket_obj = self.build_object("basket", default_basket)
+        self.toys = {k: self.build_object(k, default_toy(k)) for k in TOYS}
+        self.basket = self.basket_obj.entity
+
+    def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
+        rng = self._episode_rng
+        spec = self.basket_obj.spec
+        c = np.array([rng.uniform(*self.spawn_x), rng.uniform(*self.spawn_y)])
+        self.basket.set_pose(sapien.Pose(p=[c[0], c[1], spec.rest_z], q=yaw_quat(rng.uniform(-np.pi, np.pi))))
+        theta = rng.uniform(-np.pi, np.pi)
+        u = np.array([np.cos(theta), np.sin(theta)])
+        floor_z = spec.extra["floor_height"] + self.drop
+        for side, toy in zip((1.0, -1.0), self.toys.values(), strict=True):
+            r = toy.spec.footprint_radius
+            near = r + self.toy_gap / 2
+            far = spec.extra["inner_bottom_radius"] - self.wall_margin - r
+            if far < near:
+                raise ValueError(f"{toy.spec.name} does not fit beside the other toy in the basket")
+            p = c + side * rng.uniform(near, far) * u
+            q = yaw_quat(rng.uniform(-np.pi, np.pi))
+            toy.entity.set_pose(sapien.Pose(p=[p[0], p[1], floor_z + toy.spec.rest_z], q=q))
+
+    def _task_footprints(self) -> list:
+        # The toys lie inside the basket: the basket's disc covers all three objects.
+        return [(xy(self.basket), self.basket_obj.spec.footprint_radius)]
+
+    def evaluate(self) -> dict:
+        # negative margins: a positive xy_margin / rim_margin makes "out" stricter
+        out = {k: ~toy_in_basket(t, self.basket_obj, -self.xy_margin, -self.rim_margin)
+               for k, t in self.toys.items()}
+        held = held_any(self, [t.entity for t in self.toys.values()])
+        success = out["panda_toy"] & out["elephant_toy"]
+        if self.require_release:
+            success = success & ~held
+        count = out["panda_toy"].int() + out["elephant_toy"].int()
+        return dict(success=success, panda_toy_out=out["panda_toy"],
+                    elephant_toy_out=out["elephant_toy"], toys_out=count, held=held)

@@ -1,0 +1,73 @@
+"""empty_basket's success predicate on hand-placed states, its settled start, and its oracle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sapien
+
+from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+from roboreel.tasks import make_env
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = make_env("empty_basket")
+    e.reset(seed=0)
+    yield e
+    e.close()
+
+
+def _move(env, key, xy, z=None):
+    toy = env.unwrapped.toys[key]
+    toy.entity.set_pose(sapien.Pose(p=[xy[0], xy[1], toy.spec.rest_z if z is None else z]))
+
+
+def _basket_xy(env):
+    return env.unwrapped.basket.pose.p[0, :2].tolist()
+
+
+def test_start_has_both_toys_in_and_they_settle_there(env):
+    info = env.unwrapped.evaluate()
+    assert not bool(info["success"]) and int(info["toys_out"]) == 0
+    qpos = env.unwrapped.agent.robot.get_qpos()[0, :7].numpy()
+    for _ in range(10):  # the bank builder's settling
+        env.step(np.hstack([qpos, 1.0]).astype(np.float32))
+    info = env.unwrapped.evaluate()
+    assert int(info["toys_out"]) == 0
+    for toy in env.unwrapped.toys.values():
+        assert float(toy.entity.linear_velocity[0].norm()) < 0.02
+
+
+def test_one_toy_out_is_progress_and_two_is_success(env):
+    env.reset(seed=1)
+    x, y = _basket_xy(env)
+    _move(env, "panda_toy", (x, y + 0.25))
+    info = env.unwrapped.evaluate()
+    assert not bool(info["success"]) and bool(info["panda_toy_out"]) and int(info["toys_out"]) == 1
+    _move(env, "elephant_toy", (x, y - 0.25))
+    assert bool(env.unwrapped.evaluate()["success"])
+
+
+def test_a_toy_above_the_rim_counts_as_out(env):
+    env.reset(seed=2)
+    x, y = _basket_xy(env)
+    rim = env.unwrapped.basket_obj.spec.extra["rim_height"]
+    _move(env, "panda_toy", (x, y + 0.25))
+    _move(env, "elephant_toy", (x, y), z=rim + 0.05)
+    assert bool(env.unwrapped.evaluate()["success"])
+    _move(env, "elephant_toy", (x, y), z=rim - 0.03)
+    assert not bool(env.unwrapped.evaluate()["success"])
+
+
+def test_oracle_solves_one_of_two_fresh_seeds():
+    e = make_env("empty_basket")
+    planner, solved = None, False
+    for seed in (7, 8):
+        e.reset(seed=seed, options=dict(reconfigure=True))
+        planner = planner or PandaPlanner(e.unwrapped)
+        if run_solver(e, SOLVERS.get("empty_basket"), planner)["success"]:
+            solved = True
+            break
+    e.close()
+    assert solved

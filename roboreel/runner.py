@@ -19,7 +19,7 @@ log = logging.getLogger("roboreel")
 # Keys that never change a result: they are left out of the config hash. eval.rollouts only
 # says how many rollouts to run (a short run is a prefix of a long one), so it is out too.
 HASH_EXCLUDED = ("eval.run", "eval.rollouts", "eval.progress_bar", "results_dir", "data.root", "demos.root",
-                 "bank.data_dir", "overwrite", "logger", "workers", "annotator")
+                 "bank.data_dir", "overwrite", "logger", "workers", "annotator", "benchmark_tasks")
 
 
 def config_hash(cfg: DictConfig, bank_sha256: str = "") -> str:

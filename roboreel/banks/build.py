@@ -124,6 +124,10 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
         entries, attempted = [], 0
     else:
         entries, attempted = _load_existing(path), int(meta["attempted"])
+        # A build killed between writing the bank and the manifest admitted one more entry
+        # than the manifest says: the file is the truth, and its seed tells how far it got.
+        if entries and entries[-1].seed >= BANK_SEED_START + attempted:
+            attempted = entries[-1].seed - BANK_SEED_START + 1
     env = make_env(task, distract=distract)
     solver = SOLVERS.get(task)
 

@@ -125,3 +125,14 @@ def test_oracle_solves_a_sample_of_every_shipped_bank(key):
         planner = planner or PandaPlanner(env.unwrapped)
         assert run_solver(env, SOLVERS.get(meta["task"]), planner)["success"], f"{key} entry {index}"
     env.close()
+
+
+def test_bank_build_resumes_where_it_stopped(tmp_path):
+    from roboreel.banks.build import build_bank
+
+    first = build_bank("push_cube", False, size=2, data_dir=tmp_path, log=lambda _m: None)
+    second = build_bank("push_cube", False, size=3, data_dir=tmp_path, log=lambda _m: None)
+    bank = EvaluationBank("push_cube", False, data_dir=tmp_path)
+    assert first["entries"] == 2 and second["entries"] == len(bank) == 3
+    seeds = [bank.entry(i).seed for i in range(3)]
+    assert seeds == sorted(set(seeds)) and seeds[0] == first["seed_start"]  # appended, never redone

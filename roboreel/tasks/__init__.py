@@ -11,7 +11,7 @@ import pkgutil
 from roboreel.tasks.base import TASKS, RoboReelEnv, register_task
 from roboreel.tasks.factory import make_env
 
-_INFRASTRUCTURE = {"base", "cameras", "distractors", "factory", "proprio", "robot"}
+_INFRASTRUCTURE = {"base", "cameras", "cube", "distractors", "factory", "proprio", "robot"}
 for _mod in pkgutil.iter_modules(__path__):
     if _mod.name not in _INFRASTRUCTURE and not _mod.name.startswith("_"):
         importlib.import_module(f"{__name__}.{_mod.name}")

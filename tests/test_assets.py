@@ -496,3 +496,23 @@ def test_preview_image_of_all_assets(env):
     assert img.shape == (256, 256, 3) and img.std() > 10
     imageio.imwrite(PREVIEW, img)
     assert PREVIEW.stat().st_size > 1000
+
+
+def test_lowpoly_urdf_is_per_source_and_its_meshes_exist(tmp_path, monkeypatch):
+    """The cache is shared by every checkout on a machine: a copy made for one install must
+    never be handed to another (a deleted clone once left every env unable to load)."""
+    import shutil
+    import xml.etree.ElementTree as ET
+
+    from roboreel.tasks import robot
+
+    monkeypatch.setenv("ROBOREEL_CACHE", str(tmp_path / "cache"))
+    src = robot._SOURCE_URDF
+    copy_dir = tmp_path / "other_install" / "panda"
+    shutil.copytree(src.parent, copy_dir)
+    a, b = robot.lowpoly_urdf(src), robot.lowpoly_urdf(copy_dir / src.name)
+    assert a != b
+    for out, root in ((a, src.parent), (b, copy_dir)):
+        for mesh in ET.parse(out).getroot().iter("mesh"):
+            target = (out.parent / mesh.get("filename")).resolve()
+            assert target.exists() and root.resolve() in target.parents

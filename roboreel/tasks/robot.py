@@ -9,6 +9,7 @@ variant rendered a result is recorded in every record (`versions.robot_visuals`)
 
 from __future__ import annotations
 
+import hashlib
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -32,8 +33,11 @@ def cache_dir() -> Path:
 
 def lowpoly_urdf(source: Path = _SOURCE_URDF) -> Path:
     """Write (once) and return a copy of the Panda URDF whose visuals are its collision shapes."""
-    out = cache_dir() / "robots" / f"{source.stem}_lowpoly.urdf"
-    if out.exists() and out.stat().st_mtime >= source.stat().st_mtime:
+    # One file per source URDF: the cache is shared by every checkout and venv on the
+    # machine, and the mesh paths written below point into this source's install.
+    tag = hashlib.sha1(f"{source.resolve()}:{source.stat().st_mtime_ns}".encode()).hexdigest()[:10]
+    out = cache_dir() / "robots" / f"{source.stem}_lowpoly-{tag}.urdf"
+    if out.exists():
         return out
     tree = ET.parse(source)
     for link in tree.getroot().iter("link"):
@@ -53,7 +57,7 @@ def lowpoly_urdf(source: Path = _SOURCE_URDF) -> Path:
         # Relative to the new file: mplib joins mesh paths onto the URDF's folder, absolute or not.
         target = (source.parent / mesh.get("filename")).resolve()
         mesh.set("filename", os.path.relpath(target, out.parent.resolve()))
-    tmp = out.with_suffix(".tmp")
+    tmp = out.with_suffix(f".{os.getpid()}.tmp")
     tree.write(tmp)
     (out.with_suffix(".srdf")).write_text(source.with_suffix(".srdf").read_text())
     os.replace(tmp, out)

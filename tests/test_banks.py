@@ -55,6 +55,17 @@ def test_bank_for_another_env_version_names_the_rebuild(tmp_path):
         EvaluationBank("pick_cube", False, data_dir=tmp_path)
 
 
+def test_distracted_bank_from_another_placement_version_is_stale(tmp_path):
+    """Distractor placement has its own version: a bump makes distracted banks stale."""
+    from roboreel.tasks.distractors import DISTRACTOR_VERSION
+
+    manifest = _copy_bank(tmp_path, "pick_cube-distract")
+    manifest["pick_cube-distract"]["distractor_version"] = DISTRACTOR_VERSION - 1
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(BankError, match=f"placement version {DISTRACTOR_VERSION - 1}.*distract=true size=300 fresh=true"):
+        EvaluationBank("pick_cube", True, data_dir=tmp_path)
+
+
 @pytest.mark.parametrize("key", SHIPPED)
 def test_every_shipped_bank_matches_its_manifest(key):
     meta = read_manifest()[key]
@@ -136,3 +147,11 @@ def test_bank_build_resumes_where_it_stopped(tmp_path):
     assert first["entries"] == 2 and second["entries"] == len(bank) == 3
     seeds = [bank.entry(i).seed for i in range(3)]
     assert seeds == sorted(set(seeds)) and seeds[0] == first["seed_start"]  # appended, never redone
+    # Every attempted seed is logged once, solved or not: the oracle report reads this log.
+    import pandas as pd
+
+    from roboreel.banks.build import attempts_path
+
+    log = pd.read_csv(attempts_path(tmp_path, "push_cube-clean"))
+    assert log.seed.tolist() == list(range(first["seed_start"], second["seed_end"] + 1))
+    assert (log.outcome == "admitted").sum() == 3 and (log.steps[log.outcome == "admitted"] > 0).all()

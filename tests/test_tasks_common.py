@@ -40,6 +40,30 @@ def test_state_after_reset_seed_0_is_pinned(task):
 
 
 @pytest.mark.parametrize("task", TASKS.names())
+def test_distracted_state_after_reset_is_pinned(task):
+    """The distractor placement is versioned apart from the task (DISTRACTOR_VERSION), so a
+    change to it invalidates only the distracted banks; this pin makes a forgotten bump fail."""
+    from roboreel.tasks.base import LayoutError
+    from roboreel.tasks.distractors import DISTRACTOR_VERSION
+
+    env = make_env(task, distract=True)
+    for seed in range(20):  # the first seed with a valid distracted layout
+        try:
+            env.reset(seed=seed, options=dict(reconfigure=True))
+            break
+        except LayoutError:
+            continue
+    got = f"v{DISTRACTOR_VERSION} seed {seed} {state_hash(env)} {','.join(env.unwrapped.distractor_names)}"
+    env.close()
+    pin = HASH_DIR / f"{task}-distract.txt"
+    assert pin.exists(), f"pin {task}: write {got!r} to {pin}"
+    want = pin.read_text().strip()
+    assert got == want, (
+        f"{task}: distracted reset is {got!r}, pinned {want!r}: bump DISTRACTOR_VERSION in "
+        f"roboreel/tasks/distractors.py (or the task's ENV_VERSION), rebuild the distracted banks, then update {pin}")
+
+
+@pytest.mark.parametrize("task", TASKS.names())
 def test_task_sheet_docstring(task):
     doc = TASKS.get(task).__module__
     import importlib
@@ -79,4 +103,25 @@ def test_distractors_keep_clearance_and_override_reproduces_them(task):
     names = list(base.distractor_names)
     env.reset(seed=123, options=dict(reconfigure=True, distractor_names=names))
     assert base.distractor_names == names
+    env.close()
+
+
+@pytest.mark.parametrize("task", TASKS.names())
+def test_distractors_are_seen_by_the_front_camera(task):
+    """Rendered, not computed: each distractor covers pixels of the front image (a square
+    crop, the narrowest one), so the resting arm and the task objects do not hide it."""
+    env = make_env(task, distract=True, cameras=("front",), camera_width=96, camera_height=96,
+                   obs_mode="segmentation")
+    base = env.unwrapped
+    for seed in range(3):
+        try:
+            obs, _ = env.reset(seed=1_000_000 + seed, options=dict(reconfigure=True))
+        except Exception as e:  # a seed with no valid layout is skipped by every consumer
+            if type(e).__name__ == "LayoutError":
+                continue
+            raise
+        seg = obs["sensor_data"]["front_camera"]["segmentation"][0, ..., 0].numpy()
+        for d, name in zip(base.distractors, base.distractor_names):
+            pixels = int((seg == d.entity.per_scene_id[0].item()).sum())
+            assert pixels >= 20, f"{task} seed {seed}: distractor {name} covers {pixels} px of the front image"
     env.close()

@@ -11,5 +11,4 @@ env_kwargs:
   cabinet_xy_jitter: 0.02     # +- per axis
   cabinet_yaw_deg: 60.0       # front half way between the robot and the table centre
   cabinet_yaw_jitter_deg: 8.0
-  distractor_clearance: 0.36  # from the cabinet-and-drawer disc's centre (radius ~0.30)
 assets: {}                    # e.g. cabinet: {_target_: roboreel.assets.files.urdf_articulation, _partial_: true, urdf_path: ...}

@@ -14,5 +14,4 @@ env_kwargs:
   cabinet_yaw_jitter_deg: 8.0
   toy_spawn_x: [-0.15, 0.12]  # toy xy box, rejection-sampled clear of the cabinet and drawer
   toy_spawn_y: [-0.25, -0.08]
-  distractor_clearance: 0.36  # from footprint centres (the cabinet-and-drawer disc has radius ~0.31)
 assets: {}                    # e.g. panda_toy: {_target_: roboreel.assets.files.mesh_actor, _partial_: true, visual_path: ...}

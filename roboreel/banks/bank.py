@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from roboreel.tasks.distractors import DISTRACTOR_VERSION
+
 DATA_DIR = Path(__file__).parent / "data"
 MANIFEST = "manifest.json"
 PAPER_ROLLOUTS = 20  # the protocol's rollouts per run: the stride between runs' slices
@@ -100,6 +102,10 @@ class EvaluationBank:
         if self.meta["env_version"] != version:
             raise BankError(f"bank {self.key} was made for env version {self.meta['env_version']}, the task is at "
                             f"version {version}; rebuild it with: {build_command(self.task, self.distract)} fresh=true")
+        if self.distract and bank_distractor_version(self.meta) != DISTRACTOR_VERSION:
+            raise BankError(f"bank {self.key} was made with distractor placement version "
+                            f"{bank_distractor_version(self.meta)}, the code is at {DISTRACTOR_VERSION}; rebuild it "
+                            f"with: {build_command(self.task, self.distract)} fresh=true")
 
     @property
     def sha256(self) -> str:
@@ -116,6 +122,11 @@ class EvaluationBank:
         state = {k[6:]: v[index] for k, v in self._arrays.items() if k.startswith("state:") and not np.isnan(v[index]).any()}
         names = str(self._arrays["distractors"][index])
         return BankEntry(index, int(self._arrays["seeds"][index]), state, names.split(",") if names else [])
+
+
+def bank_distractor_version(meta: dict) -> int:
+    """The distractor placement version a distracted bank was built under (1 before it was recorded)."""
+    return int(meta.get("distractor_version", 1))
 
 
 def entry_index(run: int, rollout: int, rollouts: int = PAPER_ROLLOUTS, runs: int = 3) -> int:

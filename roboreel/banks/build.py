@@ -22,12 +22,14 @@ from roboreel.banks.bank import (
     DATA_DIR,
     MANIFEST,
     BankEntry,
+    bank_distractor_version,
     bank_key,
     read_manifest,
     restore,
     sha256,
 )
 from roboreel.seeds import BANK_SEED_START
+from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
 SETTLE_STEPS = 10  # a third of a second at 30 Hz: objects dropped at rest height stop moving
 
@@ -49,18 +51,43 @@ def snapshot(env, seed: int) -> BankEntry:
     return BankEntry(-1, seed, flat, list(getattr(env.unwrapped, "distractor_names", [])))
 
 
-def attempt(env, seed: int, solve_once) -> BankEntry | None:
-    """Reset, settle, snapshot, restore and solve; the entry if the oracle succeeded."""
+def attempt(env, seed: int, solve_once) -> tuple[BankEntry | None, dict]:
+    """Reset, settle, snapshot, restore and solve.
+
+    Returns the entry if the oracle succeeded, and the attempt's row for the attempts log
+    (outcome, oracle steps, solve seconds, failure reason).
+    """
     from roboreel.tasks.base import LayoutError
 
     try:
         env.reset(seed=seed, options=dict(reconfigure=True))
     except LayoutError:
-        return None  # this seed has no valid layout: rejected like an unsolved one
+        # This seed has no valid layout: rejected like an unsolved one, never solved.
+        return None, dict(seed=seed, outcome="no_layout", steps=0, solve_s=0.0, reason="")
     settle(env)
     entry = snapshot(env, seed)
     restore(env, entry)
-    return entry if solve_once(env) else None
+    t0 = time.perf_counter()
+    res = solve_once(env)
+    row = dict(seed=seed, outcome="admitted" if res["success"] else "unsolved", steps=res["steps"],
+               solve_s=round(time.perf_counter() - t0, 3), reason=(res.get("reason") or "")[:200])
+    return (entry if res["success"] else None), row
+
+
+def attempts_path(data_dir: Path, key: str) -> Path:
+    """The per-attempt log of a bank build: every seed tried, solved or not (the oracle report reads it)."""
+    return data_dir / f"{key}.attempts.csv"
+
+
+def _log_attempt(path: Path, row: dict) -> None:
+    import csv
+
+    new = not path.exists()
+    with open(path, "a", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(row))
+        if new:
+            writer.writeheader()
+        writer.writerow(row)
 
 
 def _load_existing(path: Path) -> list[BankEntry]:
@@ -98,6 +125,15 @@ def _update_manifest(data_dir: Path, key: str, meta: dict) -> None:
         os.replace(tmp, data_dir / MANIFEST)
 
 
+def _stale_reason(meta: dict, version: int, distract: bool) -> str:
+    """Why a bank no longer matches the code, or "" when it does."""
+    if meta.get("env_version") != version:
+        return f"made for env version {meta.get('env_version')}, the task is at {version}"
+    if distract and bank_distractor_version(meta) != DISTRACTOR_VERSION:
+        return f"made with distractor placement {bank_distractor_version(meta)}, the code is at {DISTRACTOR_VERSION}"
+    return ""
+
+
 def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None = None,
                fresh: bool = False, max_attempts: int | None = None, log=print) -> dict:
     """Grow the bank of (task, distract) to `size` admitted entries, resuming where it stopped.
@@ -115,12 +151,12 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
     path = data_dir / f"{key}.npz"
     version = TASKS.get(task).ENV_VERSION
     meta = read_manifest(data_dir).get(key)
-    stale = meta is not None and meta.get("env_version") != version
+    stale = meta is not None and _stale_reason(meta, version, distract)
     if fresh or stale or meta is None:
         if stale and not fresh:
-            raise RuntimeError(f"bank {key} is for env version {meta['env_version']} (task is at {version}): "
-                               "pass fresh=true to rebuild it from scratch")
+            raise RuntimeError(f"bank {key} is stale ({stale}): pass fresh=true to rebuild it from scratch")
         path.unlink(missing_ok=True)
+        attempts_path(data_dir, key).unlink(missing_ok=True)
         entries, attempted = [], 0
     else:
         entries, attempted = _load_existing(path), int(meta["attempted"])
@@ -132,18 +168,20 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
     solver = SOLVERS.get(task)
 
     def solve_once(e):
-        return run_solver(e, solver, PandaPlanner(e.unwrapped))["success"]
+        return run_solver(e, solver, PandaPlanner(e.unwrapped))
 
     t0, limit = time.time(), max_attempts or 20 * size
     while len(entries) < size and attempted < limit:
         seed = BANK_SEED_START + attempted
-        entry = attempt(env, seed, solve_once)
+        entry, row = attempt(env, seed, solve_once)
+        _log_attempt(attempts_path(data_dir, key), row)
         attempted += 1
         if entry is not None:
             entries.append(entry)
             _write(path, entries)
         meta = dict(task=task, distract=bool(distract), file=path.name, entries=len(entries),
                     attempted=attempted, admitted=len(entries), env_version=version,
+                    **({"distractor_version": DISTRACTOR_VERSION} if distract else {}),
                     mani_skill=mani_skill.__version__, seed_start=BANK_SEED_START,
                     seed_end=BANK_SEED_START + attempted - 1, sha256=sha256(path) if path.exists() else None,
                     created=dt.datetime.now(dt.UTC).isoformat(timespec="seconds"))

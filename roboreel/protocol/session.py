@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 import roboreel
 from roboreel.banks.bank import restore
+from roboreel.tasks.distractors import DISTRACTOR_VERSION
 from roboreel.policies.base import Episode
 from roboreel.protocol.cell import RolloutSpec, run_plan
 from roboreel.protocol.records import RecordLog, record_path
@@ -81,7 +82,8 @@ class RunSession:
         uid = self.env.unwrapped.robot_uids
         return dict(roboreel=roboreel.__version__, mani_skill=mani_skill.__version__, sapien=sapien.__version__,
                     bank_sha256=self.bank.sha256, env_version=self.env.unwrapped.ENV_VERSION,
-                    robot_visuals="lowpoly" if uid.endswith("lowpoly") else "original")
+                    robot_visuals="lowpoly" if uid.endswith("lowpoly") else "original",
+                    **({"distractor_version": DISTRACTOR_VERSION} if self.bank.distract else {}))
 
     def execute(self) -> float:
         """Run every planned rollout not yet recorded; returns the run's success rate (%)."""

@@ -50,6 +50,12 @@ def register_task(task_id: str, env_id: str, max_episode_steps: int, version: in
     return deco
 
 
+def _shift_seed(seed, k: int):
+    if seed is None or k == 0:
+        return seed
+    return [s + 1000 * k for s in seed] if isinstance(seed, list | tuple) else seed + 1000 * k
+
+
 class RoboReelEnv(DistractorMixin, BaseEnv):
     """Base env: ManiSkill table scene, the RoboReel Panda at 30 Hz, calibrated cameras.
 
@@ -86,7 +92,21 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         # its scene every episode.
         kwargs.setdefault("reconfiguration_freq", 1 if distract else 0)
         kwargs.setdefault("sim_backend", "physx_cpu")
+        self._constructed = False
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
+        self._constructed = True
+
+    def reset(self, seed=None, options=None):
+        if self._constructed:
+            return super().reset(seed=seed, options=options)
+        # ManiSkill's own reset inside __init__ uses a fixed seed only to build the scene:
+        # any valid layout will do, so a seed without one must not make the env unbuildable.
+        for attempt in range(100):
+            try:
+                return super().reset(seed=_shift_seed(seed, attempt), options=options)
+            except LayoutError:
+                continue
+        raise LayoutError(f"{self.TASK_ID}: no valid layout in 100 seeds from {seed}; the spawn regions are too tight")
 
     # ------------------------------------------------------------------ configuration
     @property

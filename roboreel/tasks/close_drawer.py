@@ -13,10 +13,9 @@ out. The Panda pushes the drawer back in. Language: "Close the bottom drawer."
   drawer from the front camera across the table; turned fully sideways (90 degrees), the
   Panda's forearm hits the cabinet's top drawers while it pushes;
 - the robot's rest pose gets Gaussian joint noise (`robot_init_qpos_noise`);
-- with `distract=True`, 1-2 distractors (see `roboreel.tasks.distractors`), kept
-  `distractor_clearance` (36 cm) from the centre of the disc that covers the cabinet and
-  its open drawer (radius about 30 cm): the shared spawner measures clearance from
-  centres only, and 25 cm would let a distractor land on the drawer.
+- with `distract=True`, 1-2 distractors (see `roboreel.tasks.distractors`), in the
+  front camera's view and clear of the disc that covers the cabinet and its open drawer
+  (radius about 30 cm) by 2 cm.
 
 **Success conditions:**
 - the drawer is pushed in by at least `close_fraction` (half) of its open range, the
@@ -111,12 +110,12 @@ class CloseDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
 
     def __init__(self, *args, close_fraction=0.5, open_frac_range=(0.55, 0.9),
                  cabinet_xy=(0.05, 0.3), cabinet_xy_jitter=0.02, cabinet_yaw_deg=60.0,
-                 cabinet_yaw_jitter_deg=8.0, distractor_clearance=0.36, **kwargs):
+                 cabinet_yaw_jitter_deg=8.0, **kwargs):
         self.close_fraction = close_fraction
         self.open_frac_range = tuple(open_frac_range)
         self.cabinet_xy, self.cabinet_xy_jitter = tuple(cabinet_xy), cabinet_xy_jitter
         self.cabinet_yaw_deg, self.cabinet_yaw_jitter_deg = cabinet_yaw_deg, cabinet_yaw_jitter_deg
-        super().__init__(*args, distractor_clearance=distractor_clearance, **kwargs)
+        super().__init__(*args, **kwargs)
 
     def _load_task_objects(self, options: dict) -> None:
         self._load_cabinet()

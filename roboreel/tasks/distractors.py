@@ -2,7 +2,9 @@
 
 With `distract=True` each episode adds 1-2 kinematic distractors drawn from a pool of 5
 (banana, bowl, mouse box, orange, soda can), placed by rejection sampling at least
-`clearance` (25 cm) in xy from every task object. Kinematic, so they never push a task
+`clearance` (25 cm) in xy from every task object, and only where the front camera sees
+them whole and the resting arm does not hide them (a distractor the policy cannot see
+distracts nobody; version 1 put most of them outside the image). Kinematic, so they never push a task
 object and exact state replay is kept (dynamic extra actors were measured to break it).
 Identities are drawn from the episode RNG at scene load, or forced with
 `distractor_names` (a reset option or constructor argument) so that a recorded
@@ -14,7 +16,14 @@ from __future__ import annotations
 import numpy as np
 import sapien
 
-DISTRACTOR_REGION = ((-0.35, 0.25), (-0.5, 0.5))  # x, y on the table, visible to all cameras
+# Bumped by hand whenever the placement rule changes: distracted banks record it, and a
+# bank made under another version is stale (clean banks are untouched by a bump).
+DISTRACTOR_VERSION = 2
+# Where candidates are drawn (x, y on the table); `_in_view` then keeps the visible ones.
+DISTRACTOR_REGION = ((-0.42, 0.25), (-0.40, 0.40))
+# The resting arm stands over the table's back centre and hides it from the front camera.
+ARM_SHADOW = ((-0.70, -0.12), (-0.17, 0.17))
+VIEW_MARGIN = 0.04  # fraction of the image kept free at every border
 
 
 class DistractorMixin:
@@ -57,7 +66,7 @@ class DistractorMixin:
             self.distractors.append(built)
             self.distractor_names.append(kind)
 
-    def _place_distractors(self, max_tries: int = 500) -> None:
+    def _place_distractors(self, max_tries: int = 2000) -> None:
         """Rejection-sample each distractor's xy away from every task object and each other."""
         if not self.distractors:
             return
@@ -68,6 +77,8 @@ class DistractorMixin:
             r = built.spec.footprint_radius
             for _ in range(max_tries):
                 xy = np.array([rng.uniform(x0, x1), rng.uniform(y0, y1)])
+                if not (self._in_view(xy, 0.5 * r, built.spec.rest_z) and _outside(xy, ARM_SHADOW)):
+                    continue
                 # 25 cm between centres (the paper), and never on a large object's footprint.
                 if all(np.linalg.norm(xy - c) >= max(self.distractor_clearance, rc + r + 0.02) for c, rc in taken):
                     break
@@ -79,6 +90,25 @@ class DistractorMixin:
             q = _yaw_quat(yaw, built.spec.upright_q)
             built.entity.set_pose(sapien.Pose(p=[xy[0], xy[1], built.spec.rest_z], q=q))
             taken.append((xy, built.spec.footprint_radius))
+
+    def _in_view(self, xy, radius: float, z: float) -> bool:
+        """Whether a disc of `radius` at `xy` lies inside the front image, square-cropped.
+
+        The square crop is the narrowest view any resolution gives (fovx >= fovy when
+        width >= height), and using it keeps the layout independent of the render size.
+        """
+        from roboreel.tasks.cameras import intrinsics, look_at_matrix, project
+
+        spec = self.cameras["front"]
+        angles = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+        rim = np.stack([xy[0] + radius * np.cos(angles), xy[1] + radius * np.sin(angles), np.full(8, z)], 1)
+        uv = project(rim, look_at_matrix(spec), intrinsics(100, 100, spec.fovy_deg)) / 100.0
+        return bool(((uv >= VIEW_MARGIN) & (uv <= 1 - VIEW_MARGIN)).all())
+
+
+def _outside(xy, box) -> bool:
+    (x0, x1), (y0, y1) = box
+    return not (x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1)
 
 
 def _yaw_quat(yaw: float, upright_q) -> list[float]:

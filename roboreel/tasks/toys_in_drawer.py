@@ -14,8 +14,8 @@ Language: "Pick up the panda toy and place it in the drawer, then close the draw
   until its footprint disc clears the disc covering the cabinet and its open drawer; it
   sits upright with a uniform random yaw;
 - the robot's rest pose gets Gaussian joint noise (`robot_init_qpos_noise`);
-- with `distract=True`, 1-2 distractors, kept `distractor_clearance` (36 cm) from the
-  centres of the task objects' footprints (see close_drawer for why not 25 cm).
+- with `distract=True`, 1-2 distractors in the front camera's view, 25 cm from the toy
+  and clear of the cabinet-and-drawer disc by 2 cm (see `roboreel.tasks.distractors`).
 
 **Success conditions:** all of
 - the toy's xy lies inside the drawer's inner box (in the drawer's live frame), at least
@@ -51,13 +51,13 @@ class ToysInDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
     def __init__(self, *args, close_fraction=0.5, inside_margin=0.0, open_frac_range=(0.8, 0.95),
                  cabinet_xy=(0.05, 0.3), cabinet_xy_jitter=0.02, cabinet_yaw_deg=60.0,
                  cabinet_yaw_jitter_deg=8.0, toy_spawn_x=(-0.15, 0.12), toy_spawn_y=(-0.25, -0.08),
-                 distractor_clearance=0.36, **kwargs):
+                 **kwargs):
         self.close_fraction, self.inside_margin = close_fraction, inside_margin
         self.open_frac_range = tuple(open_frac_range)
         self.cabinet_xy, self.cabinet_xy_jitter = tuple(cabinet_xy), cabinet_xy_jitter
         self.cabinet_yaw_deg, self.cabinet_yaw_jitter_deg = cabinet_yaw_deg, cabinet_yaw_jitter_deg
         self.toy_spawn_x, self.toy_spawn_y = tuple(toy_spawn_x), tuple(toy_spawn_y)
-        super().__init__(*args, distractor_clearance=distractor_clearance, **kwargs)
+        super().__init__(*args, **kwargs)
 
     def _load_task_objects(self, options: dict) -> None:
         self._load_cabinet()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -97,12 +96,33 @@ def test_stand_in_set_reads_back(nd_set):
 def test_second_call_skips_complete_demos(nd_set):
     root, _, _ = nd_set
     lines: list[str] = []
-    start = time.perf_counter()
-    assert synthesize(root, TASK, "ND", [80, 81], width=SIZE, height=SIZE, log=lines.append) == []
-    assert time.perf_counter() - start < 2.0  # no simulator is started
+
+    def no_simulator(*_args):
+        raise AssertionError("a complete set must not start the simulator")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(synth_mod, "make_synth_env", no_simulator)
+        assert synthesize(root, TASK, "ND", [80, 81], width=SIZE, height=SIZE, log=lines.append) == []
     assert "2 of 2 complete, skipped" in lines[0]
     with pytest.raises(ValueError, match="one frame size per dataset root"):
         synthesize(root, TASK, "ND", [82], width=2 * SIZE, height=2 * SIZE)
+
+
+def test_stand_in_from_another_scene_version_is_redone(nd_set, tmp_path):
+    """A stand-in rendered before a scene change (ENV_VERSION, DISTRACTOR_VERSION) is stale."""
+    import json
+    import shutil
+
+    root, _, _ = nd_set
+    copy = tmp_path / "human"
+    shutil.copytree(root, copy)
+    args = (TASK, "ND", [80, 81], CAMS, True, False)
+    assert synth_mod.pending_ids(copy, *args) == []
+    meta_path = copy / TASK / "ND" / "081" / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    assert meta["env_version"] == synth_mod.scene_versions(TASK, "ND")["env_version"]
+    meta_path.write_text(json.dumps(meta | {"env_version": meta["env_version"] - 1}))
+    assert synth_mod.pending_ids(copy, *args) == [81]
 
 
 def test_pd_keypoints_land_on_rendered_objects(tmp_path):

@@ -110,18 +110,18 @@ def test_distractors_keep_clearance_and_override_reproduces_them(task):
 def test_distractors_are_seen_by_the_front_camera(task):
     """Rendered, not computed: each distractor covers pixels of the front image (a square
     crop, the narrowest one), so the resting arm and the task objects do not hide it."""
+    from roboreel.tasks.base import LayoutError
+
     env = make_env(task, distract=True, cameras=("front",), camera_width=96, camera_height=96,
                    obs_mode="segmentation")
     base = env.unwrapped
     for seed in range(3):
         try:
             obs, _ = env.reset(seed=1_000_000 + seed, options=dict(reconfigure=True))
-        except Exception as e:  # a seed with no valid layout is skipped by every consumer
-            if type(e).__name__ == "LayoutError":
-                continue
-            raise
+        except LayoutError:  # a seed with no valid layout is skipped by every consumer
+            continue
         seg = obs["sensor_data"]["front_camera"]["segmentation"][0, ..., 0].numpy()
-        for d, name in zip(base.distractors, base.distractor_names):
+        for d, name in zip(base.distractors, base.distractor_names, strict=True):
             pixels = int((seg == d.entity.per_scene_id[0].item()).sum())
             assert pixels >= 20, f"{task} seed {seed}: distractor {name} covers {pixels} px of the front image"
     env.close()

@@ -166,8 +166,17 @@ class SynthJob:
         return f"synth {self.task}/{self.condition}/{demo_id:03d}"
 
 
+def scene_versions(task: str, condition: str) -> dict:
+    """The scene versions a stand-in is rendered under; a stand-in from other ones is redone."""
+    from roboreel.tasks import TASKS
+    from roboreel.tasks.distractors import DISTRACTOR_VERSION
+
+    out = {"env_version": int(TASKS.get(task).ENV_VERSION)}
+    return out | ({"distractor_version": DISTRACTOR_VERSION} if condition == "WD" else {})
+
+
 def pending_ids(root, task, condition, ids, cameras, depth, keypoints) -> list[int]:
-    """Ids whose demo is incomplete; an incomplete real (not stand-in) demo is an error."""
+    """Ids whose demo is incomplete or a stale stand-in; an incomplete real demo is an error."""
     missing = find_missing(root, task, condition, ids, cameras, depth, keypoints)
     for demo_id in missing:
         meta = demo_dir(root, task, condition, demo_id) / "meta.json"
@@ -176,6 +185,12 @@ def pending_ids(root, task, condition, ids, cameras, depth, keypoints) -> list[i
                 f"{meta.parent} is a real demo lacking {', '.join(missing[demo_id])}; "
                 "the stand-in generator never overwrites real data"
             )
+    want = scene_versions(task, condition)
+    for demo_id in set(ids) - set(missing):
+        meta = read_json(demo_dir(root, task, condition, demo_id) / "meta.json", "demo meta.json")
+        # Metas from before versions were recorded were made at version 1 of both.
+        if meta.get("stand_in", True) and any(meta.get(k, 1) != v for k, v in want.items()):
+            missing[int(demo_id)] = ["meta.json (rendered under other scene versions)"]
     return sorted(missing)
 
 
@@ -291,7 +306,7 @@ def record_demo(job: SynthJob, env, planner, solver, demo_id: int, seed: int, k:
         source=source,
         overwrite=True,
     )
-    writer.meta |= {"seed": seed, "robot_uids": str(env.unwrapped.robot_uids)}
+    writer.meta |= {"seed": seed, "robot_uids": str(env.unwrapped.robot_uids)} | scene_versions(job.task, job.condition)
 
     def sink(i: int, obs: dict) -> None:
         writer.add_frame(*frame_images(obs, job.calib, job.depth), t=i / FPS)

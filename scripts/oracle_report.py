@@ -1,8 +1,12 @@
 """Oracle report: success on fresh seeds, on its own bank entries, and process-to-process determinism.
 
-Per task and distract setting: the oracle's success over N fresh seeds (a range disjoint
-from banks, training data and demos), mean solve time and trajectory length next to the
-paper's mean oracle lengths, and its success when replaying the first M bank entries.
+Per task and distract setting: the oracle's success over N fresh seeds, mean solve time
+and trajectory length next to the paper's mean oracle lengths, and its success when
+replaying M bank entries. Nothing is run twice: fresh-seed figures come from the bank
+builder's attempt log when it holds N seeds with a layout (every seed the builder tried
+is one the oracle had never seen, logged before any filtering), and bank-replay figures
+from the `policy=oracle` records of the ND / WD suites when they hold M rollouts on the
+current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000).
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
     python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10]
@@ -18,7 +22,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
@@ -35,21 +38,51 @@ def _solve(env, task):
 
 
 def fresh_seeds(task: str, distract: bool, n: int) -> dict:
+    """The oracle on the first `n` seeds from 4,000,000 that have a layout."""
     from roboreel.banks.build import settle
     from roboreel.tasks import make_env
+    from roboreel.tasks.base import LayoutError
 
     env = make_env(task, distract=distract)
-    outs = []
-    for seed in range(REPORT_SEED_START, REPORT_SEED_START + n):
-        env.reset(seed=seed, options=dict(reconfigure=True))
+    outs, seed, no_layout = [], REPORT_SEED_START, 0
+    while len(outs) < n:
+        seed += 1
+        try:
+            env.reset(seed=seed, options=dict(reconfigure=True))
+        except LayoutError:
+            no_layout += 1
+            continue
         settle(env)
         outs.append(_solve(env, task))
     env.close()
-    ok = [o for o in outs if o[0]]
-    return dict(fresh_success=100.0 * len(ok) / n, fresh_n=n,
-                steps_mean=float(np.mean([o[1] for o in ok])) if ok else float("nan"),
-                steps_std=float(np.std([o[1] for o in ok])) if ok else float("nan"),
-                solve_s=float(np.mean([o[2] for o in outs])))
+    rows = pd.DataFrame(outs, columns=["success", "steps", "solve_s"])
+    return _fresh_stats(rows, no_layout, "run here, seeds 4,000,000+")
+
+
+def fresh_from_build_log(task: str, distract: bool, n: int) -> dict | None:
+    """The same figures from the bank builder's attempt log, if it holds `n` seeds with a layout."""
+    from roboreel.banks.bank import DATA_DIR, bank_key
+    from roboreel.banks.build import attempts_path
+
+    path = attempts_path(DATA_DIR, bank_key(task, distract))
+    if not path.exists():
+        return None
+    log = pd.read_csv(path).drop_duplicates("seed", keep="last").sort_values("seed")  # a killed build redoes a seed
+    laid = log[log.outcome != "no_layout"].head(n)
+    if len(laid) < n:
+        return None
+    no_layout = int((log.outcome == "no_layout").sum() * len(laid) / max(1, (log.outcome != "no_layout").sum()))
+    rows = pd.DataFrame(dict(success=laid.outcome == "admitted", steps=laid.steps, solve_s=laid.solve_s))
+    return _fresh_stats(rows, no_layout, "bank build log, seeds 1,000,000+")
+
+
+def _fresh_stats(rows: pd.DataFrame, no_layout: int, source: str) -> dict:
+    ok = rows[rows.success]
+    return dict(fresh_success=100.0 * len(ok) / len(rows), fresh_n=len(rows),
+                steps_mean=float(ok.steps.mean()) if len(ok) else float("nan"),
+                steps_std=float(ok.steps.std(ddof=0)) if len(ok) else float("nan"),
+                solve_s=float(rows.solve_s.mean()), no_layout_pct=100.0 * no_layout / (no_layout + len(rows)),
+                fresh_source=source)
 
 
 def bank_replay(task: str, distract: bool, m: int) -> dict:
@@ -59,7 +92,7 @@ def bank_replay(task: str, distract: bool, m: int) -> dict:
     try:
         bank = EvaluationBank(task, distract)
     except BankError:
-        return dict(bank_success=float("nan"), bank_n=0)
+        return dict(bank_success=float("nan"), bank_n=0, bank_source="no bank")
     env = make_env(task, distract=distract)
     m = min(m, len(bank))
     wins = 0
@@ -67,7 +100,25 @@ def bank_replay(task: str, distract: bool, m: int) -> dict:
         restore(env, bank.entry(i))
         wins += _solve(env, task)[0]
     env.close()
-    return dict(bank_success=100.0 * wins / m, bank_n=m)
+    return dict(bank_success=100.0 * wins / m, bank_n=m, bank_source="run here")
+
+
+def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict | None:
+    """Bank replay from the suite's `policy=oracle` records on the current bank, if there are `m`."""
+    from roboreel.banks import BankError, EvaluationBank
+
+    try:
+        sha = EvaluationBank(task, distract).sha256
+    except BankError:
+        return None
+    suite = "WD" if distract else "ND"
+    recs = [json.loads(line) for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl"))
+            for line in f.read_text().splitlines() if line.strip()]
+    recs = [r for r in recs if r["versions"]["bank_sha256"] == sha and r["error"] is None]
+    if len(recs) < m:
+        return None
+    wins = sum(bool(r["success"]) for r in recs)
+    return dict(bank_success=100.0 * wins / len(recs), bank_n=len(recs), bank_source=f"{suite} policy=oracle records")
 
 
 def one_process_outcomes(task: str, distract: bool, m: int) -> list:
@@ -104,6 +155,7 @@ def main() -> None:
     ap.add_argument("--determinism", type=int, default=0)
     ap.add_argument("--tasks", nargs="*", default=TASKS.names())
     ap.add_argument("--out", type=Path, default=REPO / "results/oracle")
+    ap.add_argument("--results", type=Path, default=REPO / "results", help="where the ND / WD records are")
     args = ap.parse_args()
     from omegaconf import OmegaConf
 
@@ -112,12 +164,15 @@ def main() -> None:
         paper = OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps
         for distract in (False, True):
             row = dict(task=task, distract=distract, paper_steps=paper)
-            row |= fresh_seeds(task, distract, args.seeds) | bank_replay(task, distract, args.bank)
+            row |= fresh_from_build_log(task, distract, args.seeds) or fresh_seeds(task, distract, args.seeds)
+            row |= bank_from_records(task, distract, args.bank, args.results) or bank_replay(task, distract, args.bank)
             if args.determinism:
                 row |= determinism(task, distract, args.determinism)
             rows.append(row)
             print(json.dumps(row), flush=True)
     frame = pd.DataFrame(rows)
+    # The issue's targets: >= 90% on fresh seeds, 100% when replaying its own bank entries.
+    frame["meets_target"] = (frame.fresh_success >= 90.0) & (frame.bank_success == 100.0)
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "report.csv", index=False)
     text = frame.to_string(index=False, float_format=lambda v: f"{v:.1f}")

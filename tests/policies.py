@@ -1,4 +1,4 @@
-"""Policies used by the tests to exercise failure handling."""
+"""Policies used by the tests to exercise failure handling and demo pairing."""
 
 from __future__ import annotations
 
@@ -28,3 +28,14 @@ class BadShapePolicy(ZeroMotionPolicy):
 
     def act(self, obs):
         return np.zeros(7, dtype=np.float32)
+
+
+class DemoWatchingPolicy(ZeroMotionPolicy):
+    """Holds still, but conditions on the demo: it must be handed one it can decode."""
+
+    uses_demo = True
+
+    def reset(self, episode):
+        assert episode.demo is not None, "a demo-conditioned policy got no demo"
+        self.first_frame = episode.demo.frames(episode.demo.cameras[0], [0])
+        super().reset(episode)

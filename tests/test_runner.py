@@ -140,7 +140,7 @@ def test_pd_sweeps_both_settings_into_one_table(tmp_path):
 
 
 def test_ed_rollouts_are_shown_paired_wd_demos(compose, tmp_path):
-    cfg = compose("suite=ED", "policy=zero", "eval.rollouts=2", "eval.run=1", "task.max_episode_steps=5",
+    cfg = compose("suite=ED", "policy=zero", "policy.model._target_=tests.policies.DemoWatchingPolicy", "eval.rollouts=2", "eval.run=1", "task.max_episode_steps=5",
                   "eval.progress_bar=false", f"data.root={tmp_path}/data", "demos.synth.width=32",
                   "demos.synth.height=32", f"results_dir={tmp_path}")
     roboreel.run(cfg)
@@ -152,3 +152,12 @@ def test_ed_rollouts_are_shown_paired_wd_demos(compose, tmp_path):
     from roboreel.banks import EvaluationBank
 
     assert recs[0]["versions"]["bank_sha256"] == EvaluationBank("pick_cube", True).sha256
+
+
+def test_a_policy_that_ignores_the_video_keeps_the_pairing_but_renders_no_demo(compose, tmp_path):
+    cfg = compose("suite=WD", "policy=zero", "eval.rollouts=2", "task.max_episode_steps=5",
+                  "eval.progress_bar=false", f"data.root={tmp_path}/data", f"results_dir={tmp_path}")
+    roboreel.run(cfg)
+    recs = _lines(tmp_path / "WD/zero/pick_cube/run0.jsonl")
+    assert [(r["bank_entry"], r["demo_id"], r["demo_stand_in"]) for r in recs] == [(0, 80, None), (1, 81, None)]
+    assert not (tmp_path / "data/human").exists()

@@ -12,7 +12,6 @@ from tqdm import tqdm
 
 import roboreel
 from roboreel.banks.bank import restore
-from roboreel.tasks.distractors import DISTRACTOR_VERSION
 from roboreel.policies.base import Episode
 from roboreel.protocol.cell import RolloutSpec, run_plan
 from roboreel.protocol.records import RecordLog, record_path
@@ -24,6 +23,7 @@ from roboreel.runner import (
     suite_label,
     write_policy_meta,
 )
+from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
 log = logging.getLogger("roboreel")
 
@@ -91,7 +91,9 @@ class RunSession:
         plan = run_plan(e.run, e.rollouts, e.runs, with_demos=self.demos is not None)
         self.bank.entry(max(s.bank_entry for s in plan))  # too small a bank fails before any rollout
         todo = [s for s in plan if s.rollout not in self.records.done]
-        if self.demos is not None:
+        # A policy that does not watch the video (oracle, random, zero) is still paired with
+        # its demo ids in the records, but no demo is rendered or decoded for it.
+        if self.demos is not None and self.policy.uses_demo:
             self.demos.prepare(sorted({s.demo_id for s in plan}))
         if len(todo) < len(plan):
             log.info("resuming %s: %d of %d rollouts already recorded", self.records.path, len(plan) - len(todo), len(plan))
@@ -115,7 +117,7 @@ class RunSession:
         """Restore the spec's bank entry, show it its demo, run the episode, return the record."""
         t0 = time.perf_counter()
         entry = self.bank.entry(spec.bank_entry)
-        demo = self.demos.open(spec.demo_id) if self.demos is not None else None
+        demo = self.demos.open(spec.demo_id) if self.demos is not None and self.policy.uses_demo else None
         obs, _ = restore(self.env, entry)
         episode = Episode(task=self.task, description=self.cfg.task.description, demo=demo,
                           action_space=self.env.action_space, seed=entry.seed,

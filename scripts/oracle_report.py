@@ -142,8 +142,11 @@ def one_process_outcomes(task: str, distract: bool, m: int) -> list:
 
 def determinism(task: str, distract: bool, m: int) -> dict:
     a, b = one_process_outcomes(task, distract, m), one_process_outcomes(task, distract, m)
-    same = sum(x == y for x, y in zip(a, b, strict=True))
-    return dict(determinism=f"{same}/{len(a)} identical")
+    # mplib 0.1.1's IK and OMPL take no seed: count how often two processes differ in the
+    # outcome (success) and in the trajectory itself (steps and final joint positions).
+    same_outcome = sum(x[0] == y[0] for x, y in zip(a, b, strict=True))
+    identical = sum(x == y for x, y in zip(a, b, strict=True))
+    return dict(same_outcome=f"{same_outcome}/{len(a)}", identical_trajectory=f"{identical}/{len(a)}")
 
 
 def main() -> None:

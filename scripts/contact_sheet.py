@@ -40,8 +40,19 @@ def _solved_view(env, task: str) -> np.ndarray:
     return _label(_front(obs), "oracle: " + ("success" if res["success"] else "FAILED"))
 
 
+def _distracted_reset(env, seed: int) -> dict:
+    from roboreel.tasks.base import LayoutError
+
+    for k in range(50):  # the first seed from `seed` on with a valid distracted layout
+        try:
+            return env.reset(seed=seed + k, options=dict(reconfigure=True))[0]
+        except LayoutError:
+            continue
+    raise LayoutError(f"no distracted layout in seeds {seed}..{seed + 49}")
+
+
 def task_row(task: str, seed: int = 0) -> np.ndarray:
-    from roboreel.tasks import make_env
+    from roboreel.tasks import TASKS, make_env
 
     kw = dict(cameras=["front"], camera_width=SIZE, camera_height=SIZE)
     env = make_env(task, **kw)
@@ -50,7 +61,7 @@ def task_row(task: str, seed: int = 0) -> np.ndarray:
     solved = _solved_view(env, task)
     env.close()
     env = make_env(task, distract=True, **kw)
-    obs, _ = env.reset(seed=seed, options=dict(reconfigure=True))
+    obs = _distracted_reset(env, seed + TASKS.names().index(task))  # another seed per task: other clutter
     names = ",".join(env.unwrapped.distractor_names)
     distracted = _label(_front(obs), f"distract: {names}")
     env.close()

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import sys
 
-from roboreel.banks.bank import read_manifest
-from roboreel.banks.build import build_bank
+from roboreel.banks.bank import bank_distractor_version, read_manifest
+from roboreel.banks.build import build_bank, stale_reason
 from roboreel.cli import parse_key_values
 
 BUILD_KEYS = {"task": str, "distract": "bool", "size": int, "data_dir": str, "fresh": "bool", "max_attempts": int}
@@ -25,8 +25,13 @@ def main(argv: list[str]) -> None:
     if not argv or argv[0] not in ("build", "list"):
         raise SystemExit(__doc__)
     if argv[0] == "list":
+        from roboreel.tasks import TASKS
+
         for key, meta in read_manifest().items():
-            print(f"{key:28s} {meta['entries']:4d} entries ({meta['attempted']} attempted) v{meta['env_version']}")
+            placement = f" placement v{bank_distractor_version(meta)}" if meta["distract"] else ""
+            stale = stale_reason(meta, TASKS.get(meta["task"]).ENV_VERSION, meta["distract"])
+            print(f"{key:28s} {meta['entries']:4d} entries ({meta['attempted']} attempted) "
+                  f"env v{meta['env_version']}{placement}" + (f"  STALE: {stale}" if stale else ""))
         return
     opts = _parse(argv[1:])
     build_bank(opts.pop("task"), opts.pop("distract", False), **opts)

@@ -125,7 +125,7 @@ def _update_manifest(data_dir: Path, key: str, meta: dict) -> None:
         os.replace(tmp, data_dir / MANIFEST)
 
 
-def _stale_reason(meta: dict, version: int, distract: bool) -> str:
+def stale_reason(meta: dict, version: int, distract: bool) -> str:
     """Why a bank no longer matches the code, or "" when it does."""
     if meta.get("env_version") != version:
         return f"made for env version {meta.get('env_version')}, the task is at {version}"
@@ -151,7 +151,7 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
     path = data_dir / f"{key}.npz"
     version = TASKS.get(task).ENV_VERSION
     meta = read_manifest(data_dir).get(key)
-    stale = meta is not None and _stale_reason(meta, version, distract)
+    stale = meta is not None and stale_reason(meta, version, distract)
     if fresh or stale or meta is None:
         if stale and not fresh:
             raise RuntimeError(f"bank {key} is stale ({stale}): pass fresh=true to rebuild it from scratch")

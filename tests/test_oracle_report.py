@@ -1,0 +1,49 @@
+"""The oracle report's figures, computed from a bank build log and suite records."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from roboreel.banks import EvaluationBank
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "oracle_report.py"
+
+
+@pytest.fixture(scope="module")
+def report():
+    spec = importlib.util.spec_from_file_location("oracle_report", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_fresh_seed_figures_come_from_the_attempt_log(report, tmp_path, monkeypatch):
+    import roboreel.banks.bank as bank_mod
+
+    rows = [(1_000_000, "admitted", 100, 2.0), (1_000_001, "no_layout", 0, 0.0), (1_000_002, "unsolved", 400, 6.0),
+            (1_000_003, "admitted", 120, 3.0), (1_000_003, "admitted", 120, 3.0)]  # a killed build redid a seed
+    pd.DataFrame(rows, columns=["seed", "outcome", "steps", "solve_s"]).assign(reason="").to_csv(
+        tmp_path / "pick_cube-clean.attempts.csv", index=False)
+    monkeypatch.setattr(bank_mod, "DATA_DIR", tmp_path)
+    got = report.fresh_from_build_log("pick_cube", False, 3)
+    assert got["fresh_n"] == 3 and got["fresh_success"] == pytest.approx(200 / 3)
+    assert got["steps_mean"] == 110 and got["solve_s"] == pytest.approx(11 / 3)
+    assert got["no_layout_pct"] == 25.0
+    assert report.fresh_from_build_log("pick_cube", False, 4) is None  # too few seeds: the script runs them
+
+
+def test_bank_replay_counts_only_records_on_the_current_bank(report, tmp_path):
+    sha = EvaluationBank("pick_cube", False).sha256
+    folder = tmp_path / "ND" / "oracle" / "pick_cube"
+    folder.mkdir(parents=True)
+    recs = [dict(success=i != 1, error=None, versions=dict(bank_sha256=sha)) for i in range(4)]
+    recs.append(dict(success=False, error=None, versions=dict(bank_sha256="an older bank")))
+    (folder / "run0.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    got = report.bank_from_records("pick_cube", False, 4, tmp_path)
+    assert got["bank_n"] == 4 and got["bank_success"] == 75.0
+    assert report.bank_from_records("pick_cube", False, 5, tmp_path) is None

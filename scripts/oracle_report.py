@@ -10,6 +10,8 @@ current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000)
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
     python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10]
+
+With --tasks, the rows of the other tasks already in report.csv are kept.
 """
 
 from __future__ import annotations
@@ -174,6 +176,11 @@ def main() -> None:
             rows.append(row)
             print(json.dumps(row), flush=True)
     frame = pd.DataFrame(rows)
+    old = args.out / "report.csv"
+    if old.exists():  # rows of tasks not recomputed this time are kept
+        kept = pd.read_csv(old)
+        frame = pd.concat([kept[~kept.task.isin(args.tasks)], frame], ignore_index=True)
+    frame = frame.sort_values(["task", "distract"]).reset_index(drop=True)
     # The issue's targets: >= 90% on fresh seeds, 100% when replaying its own bank entries.
     frame["meets_target"] = (frame.fresh_success >= 90.0) & (frame.bank_success == 100.0)
     args.out.mkdir(parents=True, exist_ok=True)

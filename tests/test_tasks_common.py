@@ -93,17 +93,34 @@ def test_random_actions_step_without_errors_and_layouts_are_clean(task):
 def test_distractors_keep_clearance_and_override_reproduces_them(task):
     env = make_env(task, distract=True)
     base = env.unwrapped
-    for seed in range(4):
-        env.reset(seed=seed, options=dict(reconfigure=True))
+    for seed in _seeds_with_a_layout(env, start=0, n=4):
         assert 1 <= len(base.distractors) <= 2
-        objects = [c for c, _ in base._task_footprints()]
+        feet = base._task_footprints()
         for d in base.distractors:
-            p = d.entity.pose.p[0, :2].numpy()
-            assert all(np.linalg.norm(p - c) >= 0.25 - 1e-6 for c in objects)
+            p, r = d.entity.pose.p[0, :2].numpy(), d.spec.footprint_radius
+            # 25 cm between centres, and never on a large object's footprint (2 cm gap).
+            assert all(np.linalg.norm(p - c) >= max(0.25, rc + r + 0.02) - 1e-6 for c, rc in feet), seed
     names = list(base.distractor_names)
-    env.reset(seed=123, options=dict(reconfigure=True, distractor_names=names))
+    next(_seeds_with_a_layout(env, start=123, n=1, distractor_names=names))
     assert base.distractor_names == names
     env.close()
+
+
+def _seeds_with_a_layout(env, start: int, n: int, **options):
+    """Reset to the first `n` seeds from `start` on that have a valid layout; yields each seed."""
+    from roboreel.tasks.base import LayoutError
+
+    found, seed = 0, start
+    while found < n:
+        assert seed < start + 50, f"no valid layout in seeds {start}..{seed}"
+        try:
+            env.reset(seed=seed, options=dict(reconfigure=True, **options))
+        except LayoutError:  # skipped by banks, demos and robot data alike
+            seed += 1
+            continue
+        found += 1
+        yield seed
+        seed += 1
 
 
 @pytest.mark.parametrize("task", TASKS.names())

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sapien
+import torch
 
 from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
@@ -49,15 +50,21 @@ def test_one_toy_out_is_progress_and_two_is_success(env):
     assert bool(env.unwrapped.evaluate()["success"])
 
 
-def test_a_toy_above_the_rim_counts_as_out(env):
+def test_a_toy_in_the_air_is_not_out_yet(env):
+    """A toy flung above the basket, or flying past its rim, has not been put anywhere."""
     env.reset(seed=2)
     x, y = _basket_xy(env)
     rim = env.unwrapped.basket_obj.spec.extra["rim_height"]
     _move(env, "panda_toy", (x, y + 0.25))
     _move(env, "elephant_toy", (x, y), z=rim + 0.05)
-    assert bool(env.unwrapped.evaluate()["success"])
-    _move(env, "elephant_toy", (x, y), z=rim - 0.03)
     assert not bool(env.unwrapped.evaluate()["success"])
+    _move(env, "elephant_toy", (x, y - 0.25))
+    toy = env.unwrapped.toys["elephant_toy"].entity
+    toy.set_linear_velocity(torch.tensor([[0.0, -0.5, 0.3]]))
+    info = env.unwrapped.evaluate()
+    assert bool(info["elephant_toy_out"]) and int(info["toys_resting"]) == 1 and not bool(info["success"])
+    toy.set_linear_velocity(torch.zeros(1, 3))
+    assert bool(env.unwrapped.evaluate()["success"])
 
 
 def test_oracle_solves_one_of_two_fresh_seeds():

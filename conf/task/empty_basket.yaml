@@ -6,7 +6,7 @@ paper_oracle_steps: 498
 tags: [long-horizon, pick-place]
 env_kwargs:
   xy_margin: 0.0              # success: each toy's xy beyond the basket's inner rim radius plus this
-  rim_margin: 0.0             # ... or its origin this far above the rim
+  rest_speed: 0.05            # ... and each toy slower than this (m/s): a flung toy is not out yet
   require_release: true       # ... and neither toy held by the gripper
   spawn_x: [-0.05, 0.08]      # basket's xy rectangle (m): basket and toys wholly in view
   spawn_y: [-0.12, 0.12]

@@ -18,15 +18,17 @@ toys from the basket in any order."
   25 cm from the basket's centre (the toys lie within 6 cm of it, so at least 19 cm from
   each toy).
 
-**Success conditions:** for each toy, the complement of toys_in_basket's test
-(`roboreel.tasks.toys_in_basket.toy_in_basket`): its xy (origin) is more than the
-basket's inner rim radius plus `xy_margin` (0) from the basket's centre, or its origin is
-more than `rim_margin` (0) above the rim; and, with `require_release` (on by default),
-the gripper holds neither toy (a toy held in the air above the basket has not been put
-anywhere yet).
+**Success conditions:** for each toy,
+- its xy (origin) is more than the basket's inner rim radius plus `xy_margin` (0) from the
+  basket's centre, and
+- it rests: it moves slower than `rest_speed` (5 cm/s);
+and, with `require_release` (on by default), the gripper holds neither toy. Measured: when
+"out" also counted a toy anywhere above the rim and did not ask for rest, the random
+policy scored 100% in its first WD run by flinging both toys into the air for a frame.
 
-**Progress reported:** `panda_toy_out`, `elephant_toy_out` (each toy's test above),
-`toys_out` (how many, 0-2), `held` (the gripper holds a toy).
+**Progress reported:** `panda_toy_out`, `elephant_toy_out` (each toy outside the rim,
+resting or not), `toys_out` (how many of those, 0-2), `toys_resting` (how many rest),
+`held` (the gripper holds a toy).
 """
 
 from __future__ import annotations
@@ -37,17 +39,17 @@ import torch
 
 from roboreel.tasks.base import RoboReelEnv, register_task, xy
 from roboreel.tasks.stack_cups import yaw_quat
-from roboreel.tasks.toys_in_basket import TOYS, default_basket, default_toy, held_any, toy_in_basket
+from roboreel.tasks.toys_in_basket import TOYS, default_basket, default_toy, held_any
 
 
 @register_task("empty_basket", "RoboReel-EmptyBasket-v1", max_episode_steps=1000, version=1)
 class EmptyBasketEnv(RoboReelEnv):
     """Both toys out of the basket."""
 
-    def __init__(self, *args, xy_margin=0.0, rim_margin=0.0, require_release=True,
+    def __init__(self, *args, xy_margin=0.0, rest_speed=0.05, require_release=True,
                  spawn_x=(-0.05, 0.08), spawn_y=(-0.12, 0.12), toy_gap=0.006, wall_margin=0.004,
                  drop=0.003, **kwargs):
-        self.xy_margin, self.rim_margin, self.require_release = xy_margin, rim_margin, require_release
+        self.xy_margin, self.rest_speed, self.require_release = xy_margin, rest_speed, require_release
         self.spawn_x, self.spawn_y = tuple(spawn_x), tuple(spawn_y)
         self.toy_gap, self.wall_margin, self.drop = toy_gap, wall_margin, drop
         super().__init__(*args, **kwargs)
@@ -80,13 +82,18 @@ class EmptyBasketEnv(RoboReelEnv):
         return [(xy(self.basket), self.basket_obj.spec.footprint_radius)]
 
     def evaluate(self) -> dict:
-        # negative margins: a positive xy_margin / rim_margin makes "out" stricter
-        out = {k: ~toy_in_basket(t, self.basket_obj, -self.xy_margin, -self.rim_margin)
-               for k, t in self.toys.items()}
+        out = {k: self._outside_rim(t) for k, t in self.toys.items()}
+        resting = {k: torch.linalg.norm(t.entity.linear_velocity, dim=1) <= self.rest_speed
+                   for k, t in self.toys.items()}
         held = held_any(self, [t.entity for t in self.toys.values()])
-        success = out["panda_toy"] & out["elephant_toy"]
+        success = out["panda_toy"] & out["elephant_toy"] & resting["panda_toy"] & resting["elephant_toy"]
         if self.require_release:
             success = success & ~held
         count = out["panda_toy"].int() + out["elephant_toy"].int()
-        return dict(success=success, panda_toy_out=out["panda_toy"],
-                    elephant_toy_out=out["elephant_toy"], toys_out=count, held=held)
+        rest_count = resting["panda_toy"].int() + resting["elephant_toy"].int()
+        return dict(success=success, panda_toy_out=out["panda_toy"], elephant_toy_out=out["elephant_toy"],
+                    toys_out=count, toys_resting=rest_count, held=held)
+
+    def _outside_rim(self, toy) -> torch.Tensor:
+        centre, p = self.basket.pose.p[:, :2], toy.entity.pose.p[:, :2]
+        return torch.linalg.norm(p - centre, dim=1) > self.basket_obj.spec.extra["inner_radius"] + self.xy_margin

@@ -78,3 +78,20 @@ def test_oracle_solves_one_of_two_fresh_seeds():
             break
     e.close()
     assert solved
+
+
+def test_knocking_the_basket_over_or_away_is_not_emptying_it(env):
+    env.reset(seed=3)
+    x, y = _basket_xy(env)
+    _move(env, "panda_toy", (x, y + 0.25))
+    _move(env, "elephant_toy", (x, y - 0.25))
+    assert bool(env.unwrapped.evaluate()["success"])
+    basket = env.unwrapped.basket
+    z = float(basket.pose.p[0, 2])
+    basket.set_pose(sapien.Pose(p=[x + 0.3, y, z]))  # slid away from under the toys
+    info = env.unwrapped.evaluate()
+    assert not bool(info["success"]) and not bool(info["basket_in_place"])
+    basket.set_pose(sapien.Pose(p=[x, y, z], q=[np.cos(0.5), np.sin(0.5), 0.0, 0.0]))  # tipped ~57 degrees
+    assert not bool(env.unwrapped.evaluate()["success"])
+    basket.set_pose(sapien.Pose(p=[x, y, z]))
+    assert bool(env.unwrapped.evaluate()["success"])

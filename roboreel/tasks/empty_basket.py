@@ -22,13 +22,17 @@ toys from the basket in any order."
 - its xy (origin) is more than the basket's inner rim radius plus `xy_margin` (0) from the
   basket's centre, and
 - it rests: it moves slower than `rest_speed` (5 cm/s);
-and, with `require_release` (on by default), the gripper holds neither toy. Measured: when
-"out" also counted a toy anywhere above the rim and did not ask for rest, the random
-policy scored 100% in its first WD run by flinging both toys into the air for a frame.
+and, with `require_release` (on by default), the gripper holds neither toy; and the basket
+stays where it was: upright within `basket_max_tilt_deg` (20 degrees) and within
+`basket_max_shift` (10 cm) in xy of its position at reset (snapshot when `reset` returns,
+so also after a bank restore). Measured: when "out" also counted a toy anywhere above the
+rim, the random policy scored 100% in its first WD run by flinging both toys into the air
+for a frame; with the rest condition but no basket condition still 60-65%, by knocking
+the basket over or off the table.
 
 **Progress reported:** `panda_toy_out`, `elephant_toy_out` (each toy outside the rim,
 resting or not), `toys_out` (how many of those, 0-2), `toys_resting` (how many rest),
-`held` (the gripper holds a toy).
+`held` (the gripper holds a toy), `basket_in_place` (upright and not moved away).
 """
 
 from __future__ import annotations
@@ -46,10 +50,12 @@ from roboreel.tasks.toys_in_basket import TOYS, default_basket, default_toy, hel
 class EmptyBasketEnv(RoboReelEnv):
     """Both toys out of the basket."""
 
-    def __init__(self, *args, xy_margin=0.0, rest_speed=0.05, require_release=True,
-                 spawn_x=(-0.05, 0.08), spawn_y=(-0.12, 0.12), toy_gap=0.006, wall_margin=0.004,
-                 drop=0.003, **kwargs):
+    def __init__(self, *args, xy_margin=0.0, rest_speed=0.05, require_release=True, basket_max_tilt_deg=20.0,
+                 basket_max_shift=0.10, spawn_x=(-0.05, 0.08), spawn_y=(-0.12, 0.12), toy_gap=0.006,
+                 wall_margin=0.004, drop=0.003, **kwargs):
         self.xy_margin, self.rest_speed, self.require_release = xy_margin, rest_speed, require_release
+        self.basket_max_tilt_deg, self.basket_max_shift = basket_max_tilt_deg, basket_max_shift
+        self.basket_start_xy = None
         self.spawn_x, self.spawn_y = tuple(spawn_x), tuple(spawn_y)
         self.toy_gap, self.wall_margin, self.drop = toy_gap, wall_margin, drop
         super().__init__(*args, **kwargs)
@@ -81,6 +87,22 @@ class EmptyBasketEnv(RoboReelEnv):
         # The toys lie inside the basket: the basket's disc covers all three objects.
         return [(xy(self.basket), self.basket_obj.spec.footprint_radius)]
 
+    def reset(self, *args, **kwargs):
+        """Reset, then snapshot the basket's xy (also after `reset_to_env_states`)."""
+        self.basket_start_xy = None
+        obs, info = super().reset(*args, **kwargs)
+        self.basket_start_xy = self.basket.pose.p[:, :2].clone()
+        info.update(self.evaluate())
+        return obs, info
+
+    def basket_in_place(self) -> torch.Tensor:
+        """Upright within the tilt limit and not shifted beyond the limit since reset (batched)."""
+        w, x, y, _ = self.basket.pose.q.unbind(dim=1)
+        up_z = 1.0 - 2.0 * (x * x + y * y)  # z of the basket's own up axis, in the world
+        upright = up_z >= float(np.cos(np.deg2rad(self.basket_max_tilt_deg)))
+        start = self.basket_start_xy if self.basket_start_xy is not None else self.basket.pose.p[:, :2]
+        return upright & (torch.linalg.norm(self.basket.pose.p[:, :2] - start, dim=1) <= self.basket_max_shift)
+
     def evaluate(self) -> dict:
         out = {k: self._outside_rim(t) for k, t in self.toys.items()}
         resting = {k: torch.linalg.norm(t.entity.linear_velocity, dim=1) <= self.rest_speed
@@ -89,10 +111,11 @@ class EmptyBasketEnv(RoboReelEnv):
         success = out["panda_toy"] & out["elephant_toy"] & resting["panda_toy"] & resting["elephant_toy"]
         if self.require_release:
             success = success & ~held
+        in_place = self.basket_in_place()
         count = out["panda_toy"].int() + out["elephant_toy"].int()
         rest_count = resting["panda_toy"].int() + resting["elephant_toy"].int()
-        return dict(success=success, panda_toy_out=out["panda_toy"], elephant_toy_out=out["elephant_toy"],
-                    toys_out=count, toys_resting=rest_count, held=held)
+        return dict(success=success & in_place, panda_toy_out=out["panda_toy"], elephant_toy_out=out["elephant_toy"],
+                    toys_out=count, toys_resting=rest_count, held=held, basket_in_place=in_place)
 
     def _outside_rim(self, toy) -> torch.Tensor:
         centre, p = self.basket.pose.p[:, :2], toy.entity.pose.p[:, :2]

@@ -160,6 +160,9 @@ def main() -> None:
     ap.add_argument("--determinism", type=int, default=0)
     ap.add_argument("--tasks", nargs="*", default=TASKS.names())
     ap.add_argument("--out", type=Path, default=REPO / "results/oracle")
+    ap.add_argument("--run-fresh", nargs="*", default=[],
+                    help="tasks whose fresh seeds are run here even if a build log exists "
+                         "(their success predicate changed after the bank was built)")
     ap.add_argument("--results", type=Path, default=REPO / "results", help="where the ND / WD records are")
     args = ap.parse_args()
     from omegaconf import OmegaConf
@@ -169,7 +172,8 @@ def main() -> None:
         paper = OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps
         for distract in (False, True):
             row = dict(task=task, distract=distract, paper_steps=paper)
-            row |= fresh_from_build_log(task, distract, args.seeds) or fresh_seeds(task, distract, args.seeds)
+            logged = None if task in args.run_fresh else fresh_from_build_log(task, distract, args.seeds)
+            row |= logged or fresh_seeds(task, distract, args.seeds)
             row |= bank_from_records(task, distract, args.bank, args.results) or bank_replay(task, distract, args.bank)
             if args.determinism:
                 row |= determinism(task, distract, args.determinism)

@@ -25,42 +25,35 @@ def state_hash(env) -> str:
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
 
 
+def _assert_pinned(pin: Path, got: str, what: str, fix: str) -> None:
+    assert pin.exists(), f"write {got!r} to {pin}"
+    want = pin.read_text().strip()
+    assert got == want, f"{what} is {got!r}, pinned {want!r}: {fix}, then update {pin}"
+
+
 @pytest.mark.parametrize("task", TASKS.names())
 def test_state_after_reset_seed_0_is_pinned(task):
     env = make_env(task)
     env.reset(seed=0)
     got = state_hash(env)
     env.close()
-    pin = HASH_DIR / f"{task}.txt"
-    assert pin.exists(), f"pin {task}: write {got} to {pin}"
-    want = pin.read_text().strip()
-    assert got == want, (
-        f"{task}: state after reset(seed=0) is {got}, pinned {want}: bump "
-        f"{TASKS.get(task).__name__}.ENV_VERSION, rebuild its banks, then update {pin}")
+    _assert_pinned(HASH_DIR / f"{task}.txt", got, f"{task}: state after reset(seed=0)",
+                   f"bump {TASKS.get(task).__name__}.ENV_VERSION, rebuild its banks")
 
 
 @pytest.mark.parametrize("task", TASKS.names())
 def test_distracted_state_after_reset_is_pinned(task):
     """The distractor placement is versioned apart from the task (DISTRACTOR_VERSION), so a
     change to it invalidates only the distracted banks; this pin makes a forgotten bump fail."""
-    from roboreel.tasks.base import LayoutError
     from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
     env = make_env(task, distract=True)
-    for seed in range(20):  # the first seed with a valid distracted layout
-        try:
-            env.reset(seed=seed, options=dict(reconfigure=True))
-            break
-        except LayoutError:
-            continue
+    seed = next(_seeds_with_a_layout(env, start=0, n=1))
     got = f"v{DISTRACTOR_VERSION} seed {seed} {state_hash(env)} {','.join(env.unwrapped.distractor_names)}"
     env.close()
-    pin = HASH_DIR / f"{task}-distract.txt"
-    assert pin.exists(), f"pin {task}: write {got!r} to {pin}"
-    want = pin.read_text().strip()
-    assert got == want, (
-        f"{task}: distracted reset is {got!r}, pinned {want!r}: bump DISTRACTOR_VERSION in "
-        f"roboreel/tasks/distractors.py (or the task's ENV_VERSION), rebuild the distracted banks, then update {pin}")
+    _assert_pinned(HASH_DIR / f"{task}-distract.txt", got, f"{task}: distracted reset",
+                   "bump DISTRACTOR_VERSION in roboreel/tasks/distractors.py (or the task's ENV_VERSION), "
+                   "rebuild the distracted banks")
 
 
 @pytest.mark.parametrize("task", TASKS.names())

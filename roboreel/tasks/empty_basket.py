@@ -43,7 +43,7 @@ import torch
 
 from roboreel.tasks.base import RoboReelEnv, register_task, xy
 from roboreel.tasks.stack_cups import yaw_quat
-from roboreel.tasks.toys_in_basket import TOYS, default_basket, default_toy, held_any
+from roboreel.tasks.toys_in_basket import held_any, load_basket_and_toys
 
 
 @register_task("empty_basket", "RoboReel-EmptyBasket-v1", max_episode_steps=1000, version=1)
@@ -61,9 +61,7 @@ class EmptyBasketEnv(RoboReelEnv):
         super().__init__(*args, **kwargs)
 
     def _load_task_objects(self, options: dict) -> None:
-        self.basket_obj = self.build_object("basket", default_basket)
-        self.toys = {k: self.build_object(k, default_toy(k)) for k in TOYS}
-        self.basket = self.basket_obj.entity
+        load_basket_and_toys(self)
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         rng = self._episode_rng

@@ -73,6 +73,13 @@ def toy_in_basket(toy, basket, xy_margin: float = 0.0, rim_margin: float = 0.0) 
     return inside & (tp[:, 2] <= rim_z - rim_margin)
 
 
+def load_basket_and_toys(env) -> None:
+    """Build the basket and the two toys of the basket tasks (this one and empty_basket)."""
+    env.basket_obj = env.build_object("basket", default_basket)
+    env.toys = {k: env.build_object(k, default_toy(k)) for k in TOYS}
+    env.basket = env.basket_obj.entity
+
+
 def held_any(env, actors) -> torch.Tensor:
     """Whether the gripper holds any of `actors`."""
     held = env.agent.is_grasping(actors[0])
@@ -95,9 +102,7 @@ class ToysInBasketEnv(RoboReelEnv):
         super().__init__(*args, **kwargs)
 
     def _load_task_objects(self, options: dict) -> None:
-        self.basket_obj = self.build_object("basket", default_basket)
-        self.toys = {k: self.build_object(k, default_toy(k)) for k in TOYS}
-        self.basket = self.basket_obj.entity
+        load_basket_and_toys(self)
 
     def _initialize_task(self, env_idx: torch.Tensor, options: dict) -> None:
         rng = self._episode_rng

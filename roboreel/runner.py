@@ -22,14 +22,13 @@ HASH_EXCLUDED = ("eval.run", "eval.rollouts", "eval.progress_bar", "results_dir"
                  "bank.data_dir", "overwrite", "logger", "workers", "annotator", "benchmark_tasks")
 
 
-def config_hash(cfg: DictConfig, bank_sha256: str = "") -> str:
+def config_hash(cfg: DictConfig) -> str:
     """A short hash of the resolved config minus what does not change results.
 
-    Paths are left out, but the bank's own hash is put in: the same config evaluated on
-    another bank must not mix with these records.
+    Paths are left out. The starting states are checked apart from this, record by
+    record (`RecordLog`'s `same_start`), so that growing a bank leaves records valid.
     """
     c = OmegaConf.to_container(cfg, resolve=True)
-    c["bank_sha256"] = bank_sha256
     c.pop("hydra", None)
     for dotted in HASH_EXCLUDED:
         node, *path = dotted.split(".")

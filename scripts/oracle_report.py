@@ -110,17 +110,25 @@ def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict 
     from roboreel.banks import BankError, EvaluationBank
 
     try:
-        sha = EvaluationBank(task, distract).sha256
+        bank = EvaluationBank(task, distract)
     except BankError:
         return None
     suite = "WD" if distract else "ND"
     recs = [json.loads(line) for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl"))
             for line in f.read_text().splitlines() if line.strip()]
-    recs = [r for r in recs if r["versions"]["bank_sha256"] == sha and r["error"] is None]
+    recs = [r for r in recs if r["error"] is None and _on_current_bank(r, bank)]
     if len(recs) < m:
         return None
     wins = sum(bool(r["success"]) for r in recs)
     return dict(bank_success=100.0 * wins / len(recs), bank_n=len(recs), bank_source=f"{suite} policy=oracle records")
+
+
+def _on_current_bank(record: dict, bank) -> bool:
+    """Whether a record's starting state is still the bank's entry (by entry digest; by file hash for older records)."""
+    v = record["versions"]
+    if "bank_entry_sha256" in v:
+        return record["bank_entry"] < len(bank) and v["bank_entry_sha256"] == bank.entry_sha256(record["bank_entry"])
+    return v.get("bank_sha256") == bank.sha256
 
 
 def one_process_outcomes(task: str, distract: bool, m: int) -> list:

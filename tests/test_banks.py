@@ -142,9 +142,13 @@ def test_bank_build_resumes_where_it_stopped(tmp_path):
     from roboreel.banks.build import build_bank
 
     first = build_bank("push_cube", False, size=2, data_dir=tmp_path, log=lambda _m: None)
+    digests = [EvaluationBank("push_cube", False, data_dir=tmp_path).entry_sha256(i) for i in range(2)]
     second = build_bank("push_cube", False, size=3, data_dir=tmp_path, log=lambda _m: None)
     bank = EvaluationBank("push_cube", False, data_dir=tmp_path)
     assert first["entries"] == 2 and second["entries"] == len(bank) == 3
+    # Growing changes the file's hash but not its entries': records on them stay valid.
+    assert second["sha256"] != first["sha256"] and [bank.entry_sha256(i) for i in range(2)] == digests
+    assert bank.entry_sha256(2) not in digests
     seeds = [bank.entry(i).seed for i in range(3)]
     assert seeds == sorted(set(seeds)) and seeds[0] == first["seed_start"]  # appended, never redone
     # Every attempted seed is logged once, solved or not: the oracle report reads this log.

@@ -41,8 +41,13 @@ def test_bank_replay_counts_only_records_on_the_current_bank(report, tmp_path):
     sha = EvaluationBank("pick_cube", False).sha256
     folder = tmp_path / "ND" / "oracle" / "pick_cube"
     folder.mkdir(parents=True)
-    recs = [dict(success=i != 1, error=None, versions=dict(bank_sha256=sha)) for i in range(4)]
+    bank = EvaluationBank("pick_cube", False)
+    recs = [dict(success=i != 1, error=None, bank_entry=i, versions=dict(bank_sha256="a smaller bank",
+                                                                         bank_entry_sha256=bank.entry_sha256(i)))
+            for i in range(3)]
+    recs.append(dict(success=True, error=None, bank_entry=3, versions=dict(bank_sha256=sha)))  # before entry digests
     recs.append(dict(success=False, error=None, versions=dict(bank_sha256="an older bank")))
+    recs.append(dict(success=False, error=None, bank_entry=4, versions=dict(bank_entry_sha256="another state")))
     (folder / "run0.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     got = report.bank_from_records("pick_cube", False, 4, tmp_path)
     assert got["bank_n"] == 4 and got["bank_success"] == 75.0

@@ -74,6 +74,31 @@ def test_same_config_resumes_without_redoing(compose, tmp_path):
     assert text.startswith(first) and len(text.splitlines()) == 3
 
 
+def _bank_prefix(folder, n, start=0):
+    """A copy of the shipped pick_cube-clean bank holding entries start .. start+n-1."""
+    import numpy as np
+
+    from roboreel.banks.bank import DATA_DIR, read_manifest, sha256
+
+    folder.mkdir(parents=True, exist_ok=True)
+    arrays = dict(np.load(DATA_DIR / "pick_cube-clean.npz"))
+    np.savez_compressed(folder / "pick_cube-clean.npz", **{k: v[start:start + n] for k, v in arrays.items()})
+    meta = dict(read_manifest()["pick_cube-clean"], entries=n, sha256=sha256(folder / "pick_cube-clean.npz"))
+    (folder / "manifest.json").write_text(json.dumps({"pick_cube-clean": meta}))
+    return folder
+
+
+def test_records_stay_valid_when_the_bank_grows_but_not_when_it_is_rebuilt(compose, tmp_path):
+    base = (*FAST, "policy=zero", "task.max_episode_steps=5", f"results_dir={tmp_path}")
+    roboreel.run(compose(*base, "eval.rollouts=2", f"bank.data_dir={_bank_prefix(tmp_path / 'small', 20)}"))
+    path = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl"
+    first = path.read_text()
+    roboreel.run(compose(*base, "eval.rollouts=3", f"bank.data_dir={_bank_prefix(tmp_path / 'grown', 40)}"))
+    assert path.read_text().startswith(first) and len(path.read_text().splitlines()) == 3
+    with pytest.raises(ConfigMismatchError, match=r"bank entries \[0, 1, 2\].*rebuilt"):
+        roboreel.run(compose(*base, "eval.rollouts=3", f"bank.data_dir={_bank_prefix(tmp_path / 'other', 40, 1)}"))
+
+
 def test_killed_job_resumes_and_loses_nothing(tmp_path):
     args = [*FAST, "policy=random", "eval.rollouts=6", "task.max_episode_steps=60", f"results_dir={tmp_path}"]
     path = tmp_path / "PD-clean/random/pick_cube/run0.jsonl"

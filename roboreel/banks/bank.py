@@ -9,6 +9,10 @@ was measured to be exact, whereas a plain `set_state_dict` after `reset` is not.
 Format: `data/<task>-<clean|distract>.npz` (one float32 array per state key, a row per
 entry, NaN rows for actors an entry lacks) and `data/manifest.json` (counts, versions,
 sha256). Loading checks the hash and the env version.
+
+Each entry also has its own digest (`entry_sha256`): growing a bank appends entries and
+changes the file's hash, but not the digests of the entries already in it, so records
+made on entries 0-59 stay valid when the bank grows from 100 to 300.
 """
 
 from __future__ import annotations
@@ -113,6 +117,18 @@ class EvaluationBank:
 
     def __len__(self) -> int:
         return int(self._arrays["seeds"].shape[0])
+
+    def entry_sha256(self, index: int) -> str:
+        """Digest of entry `index` (seed, distractors, every state row) and the versions it was made under."""
+        self.entry(index)  # out of range is the same clear error
+        h = hashlib.sha256(json.dumps(dict(task=self.task, distract=self.distract, env=self.meta["env_version"],
+                                           placement=bank_distractor_version(self.meta) if self.distract else None,
+                                           seed=int(self._arrays["seeds"][index]),
+                                           distractors=str(self._arrays["distractors"][index]))).encode())
+        for key in sorted(k for k in self._arrays if k.startswith("state:")):
+            h.update(key.encode())
+            h.update(np.ascontiguousarray(self._arrays[key][index], dtype=np.float32).tobytes())
+        return h.hexdigest()
 
     def entry(self, index: int) -> BankEntry:
         """Entry `index`; asking beyond the bank is a clear error."""

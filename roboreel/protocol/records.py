@@ -42,6 +42,17 @@ def _read_lines(path: Path) -> list[dict]:
     return out
 
 
+def _mismatch(existing: list[dict], config_hash: str, same_start) -> str | None:
+    hashes = {r.get("config_hash") for r in existing}
+    if existing and hashes != {config_hash}:
+        return f"with config {sorted(map(str, hashes))}, this job's config is {config_hash}"
+    moved = [r.get("bank_entry") for r in existing if same_start is not None and not same_start(r)]
+    if moved:
+        return (f"from bank entries {moved[:5]} that the current bank no longer holds as they were "
+                "(the bank was rebuilt, not grown)")
+    return None
+
+
 class RecordLog:
     """Appends records to a run file, resuming from what it already holds.
 
@@ -49,19 +60,20 @@ class RecordLog:
         path: the run's `.jsonl` file.
         config_hash: hash of the results-relevant config (`roboreel.runner.config_hash`).
         overwrite: move a file with other-config records aside instead of refusing.
+        same_start: whether a record started from the state this job would start it from
+            (the session compares bank entry digests); records failing it are a mismatch too.
     """
 
-    def __init__(self, path: Path, config_hash: str, overwrite: bool = False):
+    def __init__(self, path: Path, config_hash: str, overwrite: bool = False, same_start=None):
         self.path, self.config_hash = Path(path), config_hash
         self.path.parent.mkdir(parents=True, exist_ok=True)
         existing = _read_lines(self.path) if self.path.exists() else []
-        hashes = {r.get("config_hash") for r in existing}
-        if existing and hashes != {config_hash}:
+        problem = _mismatch(existing, config_hash, same_start)
+        if problem:
             if not overwrite:
                 raise ConfigMismatchError(
-                    f"{self.path} holds records made with config {sorted(map(str, hashes))}, this job's config "
-                    f"is {config_hash}. Use a new results_dir=..., or pass overwrite=true to move the old "
-                    "file aside (it is kept as <name>.<time>.bak).")
+                    f"{self.path} holds records made {problem}. Use a new results_dir=..., or pass "
+                    "overwrite=true to move the old file aside (it is kept as <name>.<time>.bak).")
             self.path.rename(self.path.with_name(f"{self.path.name}.{time.strftime('%Y%m%d-%H%M%S')}.bak"))
             existing = []
         self.records = existing

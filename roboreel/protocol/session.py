@@ -63,6 +63,9 @@ class RunSession:
         self.bank = build(cfg.bank, task=self.task, distract=self.distract)
         self.policy = build(cfg.policy.model)
         self.demos = build(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
+        e = cfg.eval
+        self.plan = run_plan(e.run, e.rollouts, e.runs, with_demos=self.demos is not None)
+        self.bank.entry(max(s.bank_entry for s in self.plan))  # too small a bank fails before the env is built
         assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
         self.env = build(
             cfg.env, task=self.task, cameras=list(self.policy.cameras), distract=self.distract,
@@ -71,9 +74,16 @@ class RunSession:
         )
         root = results_root(cfg)
         write_policy_meta(root / self.label, cfg)
-        self.records = RecordLog(record_path(root, self.label, cfg.policy.name, self.task, cfg.eval.run),
-                                 config_hash(cfg, self.bank.sha256), overwrite=cfg.overwrite)
+        # Records are checked against the entries they started from, not the bank file:
+        # growing the bank (appending entries) leaves them valid and resumable.
+        self.records = RecordLog(record_path(root, self.label, cfg.policy.name, self.task, e.run),
+                                 config_hash(cfg), overwrite=cfg.overwrite, same_start=self._same_start)
         self.versions = self._versions()
+
+    def _same_start(self, record: dict) -> bool:
+        i = record.get("bank_entry")
+        return (isinstance(i, int) and 0 <= i < len(self.bank)
+                and record.get("versions", {}).get("bank_entry_sha256") == self.bank.entry_sha256(i))
 
     def _versions(self) -> dict:
         import mani_skill
@@ -87,9 +97,7 @@ class RunSession:
 
     def execute(self) -> float:
         """Run every planned rollout not yet recorded; returns the run's success rate (%)."""
-        e = self.cfg.eval
-        plan = run_plan(e.run, e.rollouts, e.runs, with_demos=self.demos is not None)
-        self.bank.entry(max(s.bank_entry for s in plan))  # too small a bank fails before any rollout
+        e, plan = self.cfg.eval, self.plan
         todo = [s for s in plan if s.rollout not in self.records.done]
         # A policy that does not watch the video (oracle, random, zero) is still paired with
         # its demo ids in the records, but no demo is rendered or decoded for it.
@@ -130,7 +138,7 @@ class RunSession:
                     success=out.success, success_once=out.success_once, steps=out.steps,
                     seconds=round(time.perf_counter() - t0, 4), failure_reason=out.failure_reason,
                     error=out.error, progress=out.progress, config_hash=self.records.config_hash,
-                    versions=self.versions)
+                    versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
 
     def close(self) -> None:
         for thing in (getattr(self, "policy", None), getattr(self, "env", None)):

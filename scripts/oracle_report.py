@@ -6,7 +6,8 @@ replaying M bank entries. Nothing is run twice: fresh-seed figures come from the
 builder's attempt log when it holds N seeds with a layout (every seed the builder tried
 is one the oracle had never seen, logged before any filtering), and bank-replay figures
 from the `policy=oracle` records of the ND / WD suites when they hold M rollouts on the
-current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000).
+current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000; bank
+entries spread over the whole bank, so a grown bank's new entries are replayed too).
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
     python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10]
@@ -24,6 +25,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
@@ -96,13 +98,15 @@ def bank_replay(task: str, distract: bool, m: int) -> dict:
     except BankError:
         return dict(bank_success=float("nan"), bank_n=0, bank_source="no bank")
     env = make_env(task, distract=distract)
-    m = min(m, len(bank))
+    # Spread over the whole bank, so entries appended by a later build are replayed too.
+    picks = sorted({int(i) for i in np.linspace(0, len(bank) - 1, min(m, len(bank)))})
     wins = 0
-    for i in range(m):
+    for i in picks:
         restore(env, bank.entry(i))
         wins += _solve(env, task)[0]
     env.close()
-    return dict(bank_success=100.0 * wins / m, bank_n=m, bank_source="run here")
+    return dict(bank_success=100.0 * wins / len(picks), bank_n=len(picks),
+                bank_source=f"run here (entries {picks[0]}-{picks[-1]})")
 
 
 def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict | None:

@@ -1,17 +1,56 @@
 """mplib motion planning for the RoboReel Panda, planning from the live simulator state.
 
-Screw motions first (deterministic), RRT-Connect as the fallback. mplib 0.1.1's OMPL
-planner and IK restarts take no seed, so RRT-Connect fallbacks are the one place an
-oracle's trajectory can differ between processes (measured by `scripts/oracle_report.py`).
+Screw motions first (deterministic), RRT-Connect as the fallback. mplib 0.1.1 exposes
+no seed, yet its IK restarts draw from libc's `rand` (pinocchio's random
+configurations) and RRT-Connect from OMPL's seed generator. Both are reset to the same
+seed before every IK and RRT call (`seed_planning`), so a plan depends only on the
+state it starts from: the same bank entry gives the same trajectory in any process,
+first rollout or fiftieth. Measured before this: 4-9 of 60 push_cube rollouts took
+another IK branch when rerun, and a process's first solve differed from its later ones.
 """
 
 from __future__ import annotations
+
+import ctypes
+import logging
+from functools import cache
+from pathlib import Path
 
 import mplib
 import numpy as np
 import sapien
 
 GRIPPER_OPEN, GRIPPER_CLOSED = 1.0, -1.0  # normalized gripper targets of pd_joint_pos
+PLANNING_SEED = 1
+OMPL_LOG_NONE = 4  # ompl::msg::LOG_NONE
+
+log = logging.getLogger(__name__)
+
+
+@cache
+def _native_rngs():
+    """(libc, libompl) of this process, or (libc, None) when mplib's OMPL cannot be found."""
+    libc = ctypes.CDLL(None)
+    found = sorted((Path(mplib.__file__).parent.parent / "mplib.libs").glob("libompl-*.so*"))
+    if not found:
+        log.warning("mplib's bundled OMPL was not found: RRT-Connect fallbacks are unseeded, and an "
+                    "oracle trajectory may differ between processes")
+        return libc, None
+    return libc, ctypes.CDLL(str(found[0]))  # the copy pymp already loaded: dlopen returns it
+
+
+def seed_planning(seed: int = PLANNING_SEED) -> None:
+    """Reset the IK restarts' and RRT-Connect's random streams (see the module docstring)."""
+    libc, ompl = _native_rngs()
+    libc.srand(ctypes.c_uint(seed))
+    if ompl is None:
+        return
+    # setSeed after the first plan logs an error but does reseed the seed generator
+    # (OMPL 1.6, RandomNumbers.cpp); the message is muted, the log level restored.
+    level = ompl._ZN4ompl3msg11getLogLevelEv()
+    ompl._ZN4ompl3msg11setLogLevelENS0_8LogLevelE(OMPL_LOG_NONE)
+    ompl._ZN4ompl3RNG7setSeedEm(ctypes.c_ulong(seed))
+    ompl._ZN4ompl3msg11setLogLevelENS0_8LogLevelE(level)
 
 
 class PandaPlanner:
@@ -59,6 +98,7 @@ class PandaPlanner:
 
     def rrt(self, pose: sapien.Pose, planning_time: float = 1.0) -> np.ndarray | None:
         """A collision-free RRT-Connect path to `pose` (world frame), or None."""
+        seed_planning()
         res = self.planner.plan_qpos_to_pose(
             np.hstack([pose.p, pose.q]), self.qpos(), time_step=self.dt,
             planning_time=planning_time, wrt_world=True,
@@ -73,6 +113,7 @@ class PandaPlanner:
     def ik(self, pose: sapien.Pose) -> np.ndarray | None:
         """An IK solution (arm joints) for `pose` close to the current configuration, or None."""
         goal = self.planner.transform_goal_to_wrt_base(np.hstack([pose.p, pose.q]))  # IK is base-frame
+        seed_planning()
         status, sols = self.planner.IK(goal, self.qpos(), n_init_qpos=20)
         if status != "Success" or not len(sols):
             return None

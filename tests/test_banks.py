@@ -143,6 +143,10 @@ def test_bank_build_resumes_where_it_stopped(tmp_path):
 
     first = build_bank("push_cube", False, size=2, data_dir=tmp_path, log=lambda _m: None)
     digests = [EvaluationBank("push_cube", False, data_dir=tmp_path).entry_sha256(i) for i in range(2)]
+    from roboreel.banks.build import attempts_path
+
+    with open(attempts_path(tmp_path, "push_cube-clean"), "a") as fh:  # killed after logging, before recording
+        fh.write(f"{first['seed_end'] + 1},admitted,99,1.0,\n")
     second = build_bank("push_cube", False, size=3, data_dir=tmp_path, log=lambda _m: None)
     bank = EvaluationBank("push_cube", False, data_dir=tmp_path)
     assert first["entries"] == 2 and second["entries"] == len(bank) == 3
@@ -153,8 +157,6 @@ def test_bank_build_resumes_where_it_stopped(tmp_path):
     assert seeds == sorted(set(seeds)) and seeds[0] == first["seed_start"]  # appended, never redone
     # Every attempted seed is logged once, solved or not: the oracle report reads this log.
     import pandas as pd
-
-    from roboreel.banks.build import attempts_path
 
     log = pd.read_csv(attempts_path(tmp_path, "push_cube-clean"))
     assert log.seed.tolist() == list(range(first["seed_start"], second["seed_end"] + 1))

@@ -90,6 +90,17 @@ def _log_attempt(path: Path, row: dict) -> None:
         writer.writerow(row)
 
 
+def _trim_log(path: Path, next_seed: int) -> None:
+    """Drop logged attempts from `next_seed` on: a build killed after logging a seed but before
+    recording it retries that seed, and the log must still hold each seed once."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    kept = lines[:1] + [x for x in lines[1:] if x.strip() and int(x.split(",", 1)[0]) < next_seed]
+    if len(kept) != len(lines):
+        path.write_text("".join(kept))
+
+
 def _load_existing(path: Path) -> list[BankEntry]:
     if not path.exists():
         return []
@@ -164,6 +175,7 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
         # than the manifest says: the file is the truth, and its seed tells how far it got.
         if entries and entries[-1].seed >= BANK_SEED_START + attempted:
             attempted = entries[-1].seed - BANK_SEED_START + 1
+        _trim_log(attempts_path(data_dir, key), BANK_SEED_START + attempted)
     env = make_env(task, distract=distract)
     solver = SOLVERS.get(task)
 

@@ -10,7 +10,7 @@ current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000;
 entries spread over the whole bank, so a grown bank's new entries are replayed too).
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
-    python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10]
+    python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10] [--jobs 2]
 
 With --tasks, the rows of the other tasks already in report.csv are kept.
 """
@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -135,7 +137,9 @@ def _on_current_bank(record: dict, bank) -> bool:
     return v.get("bank_sha256") == bank.sha256
 
 
-def one_process_outcomes(task: str, distract: bool, m: int) -> list:
+def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = False) -> list:
+    """The oracle's outcome on the first `m` bank entries in a new process, in entry order."""
+    order = f"reversed(range(min({m}, len(bank))))" if reverse else f"range(min({m}, len(bank)))"
     code = (
         "import json,sys\n"
         "from roboreel.banks import EvaluationBank, restore\n"
@@ -143,7 +147,7 @@ def one_process_outcomes(task: str, distract: bool, m: int) -> list:
         "from roboreel.tasks import make_env\n"
         f"env = make_env({task!r}, distract={distract}); bank = EvaluationBank({task!r}, {distract})\n"
         "out = []\n"
-        f"for i in range(min({m}, len(bank))):\n"
+        f"for i in {order}:\n"
         "    restore(env, bank.entry(i)); r = run_solver(env, SOLVERS.get(" + repr(task) + "), PandaPlanner(env.unwrapped))\n"
         "    q = env.unwrapped.agent.robot.get_qpos()[0].numpy().round(6).tolist()\n"
         "    out.append([r['success'], r['steps'], q])\n"
@@ -151,16 +155,32 @@ def one_process_outcomes(task: str, distract: bool, m: int) -> list:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT")][0]
-    return json.loads(line[6:])
+    out = json.loads(line[6:])
+    return out[::-1] if reverse else out
 
 
 def determinism(task: str, distract: bool, m: int) -> dict:
-    a, b = one_process_outcomes(task, distract, m), one_process_outcomes(task, distract, m)
-    # mplib 0.1.1's IK and OMPL take no seed: count how often two processes differ in the
-    # outcome (success) and in the trajectory itself (steps and final joint positions).
+    # The second process solves the entries in the opposite order, so a plan that leaned on
+    # what ran before it in the process (an unseeded random stream) would show up here.
+    # Counted: same outcome (success), and same trajectory (steps and final joint positions).
+    a, b = one_process_outcomes(task, distract, m), one_process_outcomes(task, distract, m, reverse=True)
     same_outcome = sum(x[0] == y[0] for x, y in zip(a, b, strict=True))
     identical = sum(x == y for x, y in zip(a, b, strict=True))
     return dict(same_outcome=f"{same_outcome}/{len(a)}", identical_trajectory=f"{identical}/{len(a)}")
+
+
+def report_row(cell: tuple[str, bool], args: dict) -> dict:
+    """One (task, distract) row of the report."""
+    from omegaconf import OmegaConf
+
+    task, distract = cell
+    row = dict(task=task, distract=distract, paper_steps=OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps)
+    logged = None if task in args["run_fresh"] else fresh_from_build_log(task, distract, args["seeds"])
+    row |= logged or fresh_seeds(task, distract, args["seeds"])
+    row |= bank_from_records(task, distract, args["bank"], args["results"]) or bank_replay(task, distract, args["bank"])
+    if args["determinism"]:
+        row |= determinism(task, distract, args["determinism"])
+    return row
 
 
 def main() -> None:
@@ -176,19 +196,13 @@ def main() -> None:
                     help="tasks whose fresh seeds are run here even if a build log exists "
                          "(their success predicate changed after the bank was built)")
     ap.add_argument("--results", type=Path, default=REPO / "results", help="where the ND / WD records are")
+    ap.add_argument("--jobs", type=int, default=1, help="rows computed in parallel (one simulator each)")
     args = ap.parse_args()
-    from omegaconf import OmegaConf
 
+    cells = [(task, distract) for task in args.tasks for distract in (False, True)]
     rows = []
-    for task in args.tasks:
-        paper = OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps
-        for distract in (False, True):
-            row = dict(task=task, distract=distract, paper_steps=paper)
-            logged = None if task in args.run_fresh else fresh_from_build_log(task, distract, args.seeds)
-            row |= logged or fresh_seeds(task, distract, args.seeds)
-            row |= bank_from_records(task, distract, args.bank, args.results) or bank_replay(task, distract, args.bank)
-            if args.determinism:
-                row |= determinism(task, distract, args.determinism)
+    with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for row in pool.map(report_row, cells, [vars(args)] * len(cells)):
             rows.append(row)
             print(json.dumps(row), flush=True)
     frame = pd.DataFrame(rows)

@@ -10,7 +10,7 @@ current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000;
 entries spread over the whole bank, so a grown bank's new entries are replayed too).
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
-    python scripts/oracle_report.py [--seeds 50] [--bank 20] [--tasks ...] [--determinism 10] [--jobs 2]
+    python scripts/oracle_report.py [--seeds 50] [--bank 20] [--spread 20] [--tasks ...] [--determinism 10] [--jobs 2]
 
 With --tasks, the rows of the other tasks already in report.csv are kept.
 """
@@ -33,6 +33,7 @@ import pandas as pd
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
 REPO = Path(__file__).resolve().parents[1]
 REPORT_SEED_START = 4_000_000  # fresh seeds: outside the bank, training and demo ranges
+PROTOCOL_ENTRIES = 60  # entries 0-59: the paper's evaluation set (3 runs x 20)
 
 
 def _solve(env, task):
@@ -91,7 +92,8 @@ def _fresh_stats(rows: pd.DataFrame, no_layout: int, source: str) -> dict:
                 fresh_source=source)
 
 
-def bank_replay(task: str, distract: bool, m: int) -> dict:
+def bank_replay(task: str, distract: bool, m: int, start: int = 0) -> dict:
+    """The oracle run here on `m` entries spread over entries `start` .. the bank's last."""
     from roboreel.banks import BankError, EvaluationBank, restore
     from roboreel.tasks import make_env
 
@@ -101,7 +103,7 @@ def bank_replay(task: str, distract: bool, m: int) -> dict:
         return dict(bank_success=float("nan"), bank_n=0, bank_source="no bank")
     env = make_env(task, distract=distract)
     # Spread over the whole bank, so entries appended by a later build are replayed too.
-    picks = sorted({int(i) for i in np.linspace(0, len(bank) - 1, min(m, len(bank)))})
+    picks = sorted({int(i) for i in np.linspace(start, len(bank) - 1, min(m, len(bank) - start))})
     wins = 0
     for i in picks:
         restore(env, bank.entry(i))
@@ -178,6 +180,9 @@ def report_row(cell: tuple[str, bool], args: dict) -> dict:
     logged = None if task in args["run_fresh"] else fresh_from_build_log(task, distract, args["seeds"])
     row |= logged or fresh_seeds(task, distract, args["seeds"])
     row |= bank_from_records(task, distract, args["bank"], args["results"]) or bank_replay(task, distract, args["bank"])
+    if args["spread"]:  # the entries beyond the protocol's 60, grown later, replayed by today's oracle
+        spread = bank_replay(task, distract, args["spread"], start=PROTOCOL_ENTRIES)
+        row |= dict(spread_success=spread["bank_success"], spread_n=spread["bank_n"])
     if args["determinism"]:
         row |= determinism(task, distract, args["determinism"])
     return row
@@ -196,6 +201,8 @@ def main() -> None:
                     help="tasks whose fresh seeds are run here even if a build log exists "
                          "(their success predicate changed after the bank was built)")
     ap.add_argument("--results", type=Path, default=REPO / "results", help="where the ND / WD records are")
+    ap.add_argument("--spread", type=int, default=0,
+                    help="also replay this many entries spread over entries 60 .. the bank's last")
     ap.add_argument("--jobs", type=int, default=1, help="rows computed in parallel (one simulator each)")
     args = ap.parse_args()
 
@@ -213,6 +220,8 @@ def main() -> None:
     frame = frame.sort_values(["task", "distract"]).reset_index(drop=True)
     # The issue's targets: >= 90% on fresh seeds, 100% when replaying its own bank entries.
     frame["meets_target"] = (frame.fresh_success >= 90.0) & (frame.bank_success == 100.0)
+    if "spread_success" in frame:
+        frame["meets_target"] &= frame.spread_success.isna() | (frame.spread_success == 100.0)
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "report.csv", index=False)
     text = frame.to_string(index=False, float_format=lambda v: f"{v:.1f}")

@@ -217,16 +217,25 @@ def main() -> None:
     if old.exists():  # rows of tasks not recomputed this time are kept
         kept = pd.read_csv(old)
         frame = pd.concat([kept[~kept.task.isin(args.tasks)], frame], ignore_index=True)
-    frame = frame.sort_values(["task", "distract"]).reset_index(drop=True)
+    print(write_report(frame, args.out))
+
+
+def write_report(frame: pd.DataFrame, out: Path) -> str:
+    """Judge every row against the targets, write report.{csv,md}, return the table as text."""
+    frame = frame.drop(columns="meets_target", errors="ignore").sort_values(["task", "distract"])
+    frame = frame.reset_index(drop=True)
+    for col in ("fresh_n", "bank_n", "spread_n"):
+        if col in frame:
+            frame[col] = frame[col].astype("Int64")
     # The issue's targets: >= 90% on fresh seeds, 100% when replaying its own bank entries.
     frame["meets_target"] = (frame.fresh_success >= 90.0) & (frame.bank_success == 100.0)
     if "spread_success" in frame:
         frame["meets_target"] &= frame.spread_success.isna() | (frame.spread_success == 100.0)
-    args.out.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(args.out / "report.csv", index=False)
+    out.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out / "report.csv", index=False)
     text = frame.to_string(index=False, float_format=lambda v: f"{v:.1f}")
-    (args.out / "report.md").write_text(f"# Oracle report\n\n```\n{text}\n```\n")
-    print(text)
+    (out / "report.md").write_text(f"# Oracle report\n\n```\n{text}\n```\n")
+    return text
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ no seed, yet its IK restarts draw from libc's `rand` (pinocchio's random
 configurations) and RRT-Connect from OMPL's seed generator. Both are reset to the same
 seed before every IK and RRT call (`seed_planning`), so a plan depends only on the
 state it starts from: the same bank entry gives the same trajectory in any process,
-first rollout or fiftieth. Measured before this: 4-9 of 60 push_cube rollouts took
-another IK branch when rerun, and a process's first solve differed from its later ones.
+first rollout or fiftieth. Measured before this: rerun, 4 (ND) and 5 (WD) of 60
+push_cube rollouts took another IK branch, and a process's first solve differed from
+its later ones.
 """
 
 from __future__ import annotations

@@ -134,9 +134,7 @@ def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict 
 def _on_current_bank(record: dict, bank) -> bool:
     """Whether a record's starting state is still the bank's entry (by entry digest; by file hash for older records)."""
     v = record["versions"]
-    if "bank_entry_sha256" in v:
-        return record["bank_entry"] < len(bank) and v["bank_entry_sha256"] == bank.entry_sha256(record["bank_entry"])
-    return v.get("bank_sha256") == bank.sha256
+    return bank.started_record(record) if "bank_entry_sha256" in v else v.get("bank_sha256") == bank.sha256
 
 
 def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = False) -> list:

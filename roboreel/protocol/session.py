@@ -77,13 +77,8 @@ class RunSession:
         # Records are checked against the entries they started from, not the bank file:
         # growing the bank (appending entries) leaves them valid and resumable.
         self.records = RecordLog(record_path(root, self.label, cfg.policy.name, self.task, e.run),
-                                 config_hash(cfg), overwrite=cfg.overwrite, same_start=self._same_start)
+                                 config_hash(cfg), overwrite=cfg.overwrite, same_start=self.bank.started_record)
         self.versions = self._versions()
-
-    def _same_start(self, record: dict) -> bool:
-        i = record.get("bank_entry")
-        return (isinstance(i, int) and 0 <= i < len(self.bank)
-                and record.get("versions", {}).get("bank_entry_sha256") == self.bank.entry_sha256(i))
 
     def _versions(self) -> dict:
         import mani_skill

@@ -13,13 +13,7 @@ from hydra.experimental.callback import Callback
 from hydra.utils import to_absolute_path
 from omegaconf import DictConfig
 
-
-def sweep_labels(config: DictConfig) -> list[str]:
-    """Every suite label the multirun can have written (both settings for PD)."""
-    suite = config.suite
-    if suite.get("settings"):
-        return [f"{suite.name}-{s}" for s in suite.settings]
-    return [suite.name]
+from roboreel.protocol.identity import sweep_labels
 
 
 class AggregateTables(Callback):
@@ -32,7 +26,7 @@ class AggregateTables(Callback):
         if not results_dir.exists():
             print(f"[roboreel] no results under {results_dir}: nothing to aggregate")
             return
-        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=sweep_labels(config))
+        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=sweep_labels(config.suite))
         for name, frame in tables.items():
             print(f"\n[roboreel] {name} table -> {results_dir / name}/table.{{csv,tex}}")
             print(format_table_text(frame))

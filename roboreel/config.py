@@ -19,7 +19,7 @@ class TaskConfig:
     id: str = "???"
     display_name: str = "???"
     description: str = "???"
-    max_episode_steps: int = MISSING
+    max_episode_steps: int | None = None  # null: the horizon the task registers (stated once, there)
     paper_oracle_steps: int | None = None
     tags: list[str] = field(default_factory=list)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -55,6 +55,8 @@ class EvalConfig:
     rollouts: int = 20
     stop_on_success: bool = True
     progress_bar: bool = True
+    executor: str = "serial"
+    workers: Any = "auto"  # a count >= 1, or auto (the free cores); only for executor=workers
 
 
 @dataclass

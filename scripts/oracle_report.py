@@ -122,18 +122,19 @@ def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict 
     except BankError:
         return None
     suite = "WD" if distract else "ND"
-    recs = [json.loads(line) for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl"))
-            for line in f.read_text().splitlines() if line.strip()]
-    recs = [r for r in recs if r["error"] is None and _on_current_bank(r, bank)]
+    from roboreel.protocol.records import read_run_file
+
+    recs = [r for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl")) for r in read_run_file(f)]
+    recs = [r for r in recs if r.error is None and _on_current_bank(r, bank)]
     if len(recs) < m:
         return None
-    wins = sum(bool(r["success"]) for r in recs)
+    wins = sum(r.success for r in recs)
     return dict(bank_success=100.0 * wins / len(recs), bank_n=len(recs), bank_source=f"{suite} policy=oracle records")
 
 
 def _on_current_bank(record: dict, bank) -> bool:
     """Whether a record's starting state is still the bank's entry (by entry digest; by file hash for older records)."""
-    v = record["versions"]
+    v = record.versions
     return bank.started_record(record) if "bank_entry_sha256" in v else v.get("bank_sha256") == bank.sha256
 
 

@@ -7,6 +7,7 @@ from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.utils import instantiate
 from omegaconf.errors import ConfigKeyError
 
+from roboreel.protocol.identity import horizon
 from tests.conftest import REPO, run_py
 
 POLICIES = sorted(p.stem for p in (REPO / "conf/policy").glob("*.yaml"))
@@ -31,8 +32,9 @@ def test_task_configs_match_registered_tasks(compose):
     for task in TASK_CONFIGS:
         cfg = compose(f"task={task}")
         cls = TASKS.get(task)
-        assert cfg.task.max_episode_steps == cls.MAX_EPISODE_STEPS
-        assert cfg.task.max_episode_steps >= 2 * cfg.task.paper_oracle_steps
+        assert cfg.task.max_episode_steps is None  # the registration states the horizon, once
+        assert horizon(cfg) == cls.MAX_EPISODE_STEPS >= 2 * cfg.task.paper_oracle_steps
+        assert horizon(compose(f"task={task}", "task.max_episode_steps=7")) == 7
 
 
 @pytest.mark.parametrize("suite", SUITES)

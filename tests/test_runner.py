@@ -12,7 +12,7 @@ import pytest
 
 import roboreel
 from roboreel.banks import BankError
-from roboreel.protocol.records import RECORD_KEYS, ConfigMismatchError
+from roboreel.protocol.records import ConfigMismatchError, RolloutRecord
 from roboreel.registry import UnknownNameError
 from tests.conftest import REPO, run_py
 
@@ -28,7 +28,7 @@ def test_oracle_run_writes_one_record_per_rollout(compose, tmp_path):
     rate = roboreel.run(cfg)
     recs = _lines(tmp_path / "PD-clean/oracle/pick_cube/run1.jsonl")
     assert [r["bank_entry"] for r in recs] == [20, 21, 22]  # rollout i of run k: entry 20k + i
-    assert all(tuple(r) == RECORD_KEYS for r in recs)
+    assert all(RolloutRecord.from_dict(r).to_json() == json.dumps(r) for r in recs)  # one schema, round trip
     assert all(r["success"] and r["failure_reason"] is None for r in recs)
     assert rate == pytest.approx(100.0)
     assert json.loads((tmp_path / "PD-clean/oracle/policy.json").read_text())["family"] == "reference"
@@ -50,7 +50,7 @@ def test_malformed_actions_are_a_policy_error(compose, tmp_path):
                   "eval.rollouts=1", f"results_dir={tmp_path}")
     roboreel.run(cfg)
     (rec,) = _lines(tmp_path / "PD-clean/zero/pick_cube/run0.jsonl")
-    assert rec["failure_reason"] == "policy_error" and "(N, 8)" in rec["error"]
+    assert rec["failure_reason"] == "policy_error" and "(T, 8)" in rec["error"]
 
 
 def test_changed_config_is_refused_then_moved_aside(compose, tmp_path):

@@ -4,3 +4,5 @@ runs: 3                # the protocol's run count: incomplete cells are flagged 
 rollouts: 20           # rollouts per run; rollout i of run k starts from bank entry 20k + i
 stop_on_success: true  # end an episode at its first success (success == final success)
 progress_bar: true
+executor: serial       # serial (the reference) | workers (eval.workers processes) | gpu (ManiSkill GPU sim)
+workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record

@@ -1,7 +1,7 @@
 id: bowl_in_plate
 display_name: "Bowl in\\Plate"
 description: Pick up the bowl and place it on the plate.
-max_episode_steps: 530        # twice the paper's mean oracle length (262), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 262
 tags: [pick-place]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: close_drawer
 display_name: "Close\\Drawer"
 description: Close the bottom drawer.
-max_episode_steps: 370        # twice the paper's mean oracle length (185), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 185
 tags: [articulated]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: empty_basket
 display_name: "Empty\\Basket"
 description: Remove the two toys from the basket in any order.
-max_episode_steps: 1000       # twice the paper's mean oracle length (498), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 498
 tags: [long-horizon, pick-place]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: open_lid
 display_name: "Open\\Lid"
 description: Pick up the lid on the pot and place it on the table.
-max_episode_steps: 540        # twice the paper's mean oracle length (268), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 268
 tags: [pick-place]
 env_kwargs:

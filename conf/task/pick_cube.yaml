@@ -1,7 +1,7 @@
 id: pick_cube
 display_name: "Pick\\Cube"
 description: Lift the cube above the table.
-max_episode_steps: 280        # twice the paper's mean oracle length (139), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 139
 tags: [pick-place]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: press_toaster
 display_name: "Press\\Toaster"
 description: Press the toaster down to the bottom.
-max_episode_steps: 230        # twice the paper's mean oracle length (112), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 112
 tags: [articulated, high-precision]
 env_kwargs:

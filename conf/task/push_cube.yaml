@@ -1,7 +1,7 @@
 id: push_cube
 display_name: "Push\\Cube"
 description: Push the cube away from its original position.
-max_episode_steps: 270        # twice the paper's mean oracle length (135), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 135
 tags: [non-prehensile]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: stack_cups
 display_name: "Stack\\Cups"
 description: Stack the red cup on the dark blue cup, then stack the light blue cup on top.
-max_episode_steps: 1030       # twice the paper's mean oracle length (515), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 515
 tags: [long-horizon, high-precision, pick-place]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: toys_in_basket
 display_name: "Toys in\\Basket"
 description: Pick up the two toys and place them in the basket in any order.
-max_episode_steps: 880        # twice the paper's mean oracle length (436), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 436
 tags: [long-horizon, pick-place]
 env_kwargs:

@@ -1,7 +1,7 @@
 id: toys_in_drawer
 display_name: "Toy in\\Drawer"
 description: Pick up the panda toy and place it in the drawer, then close the drawer.
-max_episode_steps: 980        # twice the paper's mean oracle length (489), rounded up to 10
+max_episode_steps: null      # null: the horizon the task registers (twice the paper's oracle length); set only to shorten runs
 paper_oracle_steps: 489
 tags: [long-horizon, articulated, pick-place]
 env_kwargs:

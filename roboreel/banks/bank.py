@@ -130,11 +130,10 @@ class EvaluationBank:
             h.update(np.ascontiguousarray(self._arrays[key][index], dtype=np.float32).tobytes())
         return h.hexdigest()
 
-    def started_record(self, record: dict) -> bool:
-        """Whether an evaluation record started from this bank's entry as it is now (by entry digest)."""
-        i = record.get("bank_entry")
-        return (isinstance(i, int) and 0 <= i < len(self)
-                and (record.get("versions") or {}).get("bank_entry_sha256") == self.entry_sha256(i))
+    def started_record(self, record) -> bool:
+        """Whether an evaluation record (a `RolloutRecord`) started from this bank's entry as it is now (by entry digest)."""
+        i, versions = record.bank_entry, record.versions or {}
+        return isinstance(i, int) and 0 <= i < len(self) and versions.get("bank_entry_sha256") == self.entry_sha256(i)
 
     def entry(self, index: int) -> BankEntry:
         """Entry `index`; asking beyond the bank is a clear error."""

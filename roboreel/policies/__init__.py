@@ -1,5 +1,5 @@
-"""Policies behind one interface; built from `conf/policy/*.yaml` via `_target_`."""
+"""Policies behind one contract; built from `conf/policy/*.yaml` via `_target_`."""
 
-from roboreel.policies.base import Episode, Policy
+from roboreel.policies.base import EnvSpec, Episode, PerEnvPolicy, Policy, SimplePolicy, as_batched
 
-__all__ = ["Episode", "Policy"]
+__all__ = ["EnvSpec", "Episode", "PerEnvPolicy", "Policy", "SimplePolicy", "as_batched"]

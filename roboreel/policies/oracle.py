@@ -11,13 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from roboreel.oracles import SOLVERS, OracleFailure, PandaPlanner
-from roboreel.policies.base import Episode, Policy
+from roboreel.policies.base import Episode, SimplePolicy
 
 
-class OraclePolicy(Policy):
+class OraclePolicy(SimplePolicy):
     """Scripted mplib solver of the episode's task (privileged: reads the simulator)."""
 
     privileged = True
+    observations = ()  # it reads the simulator itself
 
     def __init__(self):
         self._planner_for = None
@@ -44,3 +45,6 @@ class OraclePolicy(Policy):
                 self._gen, self.failure = None, str(exc)
         qpos = self._env.agent.robot.get_qpos()[0, :7].cpu().numpy()
         return np.hstack([qpos, self._gripper]).astype(np.float32)
+
+    def info(self) -> dict:
+        return {"oracle_failure": self.failure} if self.failure else {}

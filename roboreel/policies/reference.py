@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from roboreel.policies.base import Episode, Policy
+from roboreel.policies.base import Episode, SimplePolicy
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
 
 
-class RandomPolicy(Policy):
+class RandomPolicy(SimplePolicy):
     """Uniformly random absolute joint targets within the action space (seeded per episode)."""
+
+    observations = ()  # blind: no observation is assembled for it
 
     def __init__(self, chunk: int = 1):
         self.chunk = chunk
@@ -24,7 +26,7 @@ class RandomPolicy(Policy):
         return self._rng.uniform(self._low, self._high, size=(self.chunk, len(self._low))).astype(np.float32)
 
 
-class ZeroMotionPolicy(Policy):
+class ZeroMotionPolicy(SimplePolicy):
     """The zero action of an absolute joint controller: hold the start pose, gripper open."""
 
     def reset(self, episode: Episode) -> None:

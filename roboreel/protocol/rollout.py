@@ -1,23 +1,29 @@
-"""The rollout loop: one episode of one policy from one restored bank entry.
+"""The rollout loop: B sub-envs, each running its own episodes from restored bank entries.
+
+One loop serves every executor (one CPU env, a worker's env, the GPU's sub-envs). It owns
+the action-chunk queues: each step it asks the policy, once for the batch, only for the
+sub-envs whose queue ran dry, executes one action per sub-env still in an episode, and
+finishes sub-envs independently (a finished sub-env is masked: on the CPU it is not
+stepped, on the GPU it holds its last action). A policy or env exception, or a malformed
+chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`.
 
 Kept thin on purpose (the runner's overhead over a bare ManiSkill loop is benchmarked):
-it builds the observation, asks the policy, executes the returned action or chunk, and
-turns exceptions into recorded failures instead of crashing the run.
+observations are assembled only as the policy declares them.
 """
 
 from __future__ import annotations
 
+import hashlib
+import time
 import traceback
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 
-from roboreel.policies.base import Episode, Policy
-from roboreel.tasks.proprio import proprio_state
-
-ACTION_DIM = 8
-_NOT_PROGRESS = {"success", "fail", "elapsed_steps"}
+from roboreel.policies.base import ACTION_DIM, Episode, Policy
+from roboreel.protocol.cell import RolloutSpec
 
 
 @dataclass
@@ -27,75 +33,173 @@ class Outcome:
     success: bool = False
     success_once: bool = False
     steps: int = 0
+    seconds: float = 0.0
     failure_reason: str | None = None
     error: str | None = None
     progress: dict = field(default_factory=dict)
+    policy_info: dict = field(default_factory=dict)
+    latency_ms: float | None = None
+    action_sha256: str | None = None
+    final_state_sha256: str | None = None
 
 
-def observe(env, obs, prev_action: np.ndarray, cameras) -> dict:
-    """The policy's view: the 36-d state and the RGB images of the cameras it asked for."""
-    images = {cam: obs["sensor_data"][f"{cam}_camera"]["rgb"][0].numpy() for cam in cameras}
-    return {"proprio": proprio_state(env.unwrapped.agent, prev_action), "images": images}
+@dataclass
+class _Slot:
+    """One sub-env's episode in progress."""
+
+    spec: RolloutSpec
+    prev: np.ndarray
+    t0: float = field(default_factory=time.perf_counter)
+    queue: deque = field(default_factory=deque)
+    out: Outcome = field(default_factory=Outcome)
+    hasher: object = field(default_factory=hashlib.sha256)
+    calls: int = 0
+    latency: float = 0.0
+    ended: bool = False
 
 
-def progress_of(info: dict) -> dict:
-    """The partial progress `evaluate()` reported, as plain JSON values."""
-    out = {}
-    for k, v in info.items():
-        if k in _NOT_PROGRESS:
-            continue
-        if isinstance(v, torch.Tensor):
-            v = v.reshape(-1)[0].item() if v.numel() else None
-        if isinstance(v, np.generic):
-            v = v.item()
-        if isinstance(v, float):
-            v = round(v, 5)
-        if v is None or isinstance(v, bool | int | float | str):
-            out[k] = v
-    return out
+def error_text(exc: BaseException) -> str:
+    tb = traceback.format_exception(exc, limit=-2)
+    return f"{type(exc).__name__}: {exc} | " + "".join(tb).strip().splitlines()[-1][:300]
 
 
-def _error(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {exc} | " + traceback.format_exc(limit=-2).strip().splitlines()[-1][:300]
+def split_chunks(chunks, n: int) -> list:
+    """The policy's answer as n (T_i, 8) arrays; a wrong batch size fails for the whole call."""
+    if isinstance(chunks, list | tuple):
+        arrs = [np.asarray(c, dtype=np.float32) for c in chunks]
+    else:
+        arr = np.asarray(chunks, dtype=np.float32)
+        if arr.ndim != 3:
+            raise ValueError(f"policy returned actions of shape {arr.shape}; (B, T, 8) chunks expected for B={n} sub-envs")
+        arrs = list(arr)
+    if len(arrs) != n:
+        raise ValueError(f"policy returned chunks for {len(arrs)} sub-envs; it was asked for {n} (shape (B, T, 8), B={n})")
+    return arrs
 
 
-def _checked(actions) -> np.ndarray:
-    arr = np.atleast_2d(np.asarray(actions, dtype=np.float32))
-    if arr.ndim != 2 or arr.shape[1] != ACTION_DIM or not np.isfinite(arr).all():
-        raise ValueError(f"policy returned actions of shape {arr.shape} (finite 8-d actions or (N, 8) chunks expected)")
-    return arr
+def chunk_problem(chunk: np.ndarray) -> str | None:
+    """Why one sub-env's chunk cannot be executed, or None."""
+    if chunk.ndim != 2 or chunk.shape[0] < 1 or chunk.shape[1] != ACTION_DIM:
+        return f"policy returned a chunk of shape {chunk.shape} for this sub-env ((T, 8) with T >= 1 expected)"
+    if not np.isfinite(chunk).all():
+        return "policy returned a non-finite action (NaN or inf) for this sub-env"
+    return None
 
 
-def run_episode(env, policy: Policy, episode: Episode, obs, stop_on_success: bool = True) -> Outcome:
-    """Run one episode from the already-restored state whose observation is `obs`."""
-    out, info = Outcome(), {}
-    prev = np.hstack([env.unwrapped.agent.robot.get_qpos()[0, :7].numpy(), 1.0]).astype(np.float32)
-    try:
-        policy.reset(episode)
-    except Exception as exc:  # noqa: BLE001  (a crashed policy is a recorded failure)
-        out.failure_reason, out.error = "policy_error", _error(exc)
-        return out
-    while True:
+class RolloutLoop:
+    """Runs planned rollouts over the sub-envs of `envs`.
+
+    Args:
+        envs: `CPUEnvs` or `GPUEnvs`.
+        policy: a batched policy, already `setup` with `envs`' spec.
+        entry: bank entry index -> `BankEntry`.
+        episode: (spec, sub-env) -> the `Episode` the policy is shown.
+        stop_on_success: end an episode at its first success.
+        refill: start a pending rollout in a sub-env as soon as it is free (the CPU); the GPU
+            runs one wave of B rollouts at a time.
+    """
+
+    def __init__(self, envs, policy: Policy, entry: Callable, episode: Callable[[RolloutSpec, int], Episode],
+                 stop_on_success: bool = True, refill: bool = True):
+        self.envs, self.policy, self.entry, self.episode = envs, policy, entry, episode
+        self.stop_on_success, self.refill = stop_on_success, refill
+        self.wants = tuple(policy.observations)
+
+    def run(self, specs: Iterable[RolloutSpec]) -> Iterator[tuple[RolloutSpec, Outcome]]:
+        """Yield (spec, outcome) for each planned rollout as it finishes."""
+        pending, slots = deque(specs), [None] * self.envs.num_envs
+        while pending or any(s is not None for s in slots):
+            free = [i for i, s in enumerate(slots) if s is None]
+            if pending and free and (self.refill or len(free) == len(slots)):
+                yield from self._start(slots, free[: len(pending)], pending)
+            yield from self._ask(slots)
+            yield from self._step(slots)
+
+    def _start(self, slots, idx, pending) -> Iterator:
+        specs = [pending.popleft() for _ in idx]
         try:
-            chunk = _checked(policy.act(observe(env, obs, prev, policy.cameras)))
+            self.envs.restore(idx, [self.entry(s.bank_entry) for s in specs])
         except Exception as exc:  # noqa: BLE001
-            out.failure_reason, out.error = "policy_error", _error(exc)
-            break
+            for i, s in zip(idx, specs, strict=True):
+                slots[i] = _Slot(s, np.zeros(ACTION_DIM, np.float32))
+                yield self._end(slots, i, "env_error", error_text(exc))
+            return
+        for i, s in zip(idx, specs, strict=True):
+            slots[i] = _Slot(s, self.envs.qpos_action(i))
+        episodes = [self.episode(s, i) for i, s in zip(idx, specs, strict=True)]  # a bad demo stops the job
         try:
-            for action in chunk:
-                obs, _, terminated, truncated, info = env.step(action)
-                prev, out.steps = action, out.steps + 1
-                success = bool(info["success"])
-                out.success_once |= success
-                if (terminated and stop_on_success) or truncated:
-                    break
+            self.policy.reset(episodes, np.asarray(idx))
+        except Exception as exc:  # noqa: BLE001  (a crashed policy is a recorded failure)
+            for i in idx:
+                yield self._end(slots, i, "policy_error", error_text(exc))
+
+    def _ask(self, slots) -> Iterator:
+        need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
+        if not need:
+            return
+        prev = np.stack([slots[i].prev for i in need])
+        t0 = time.perf_counter()
+        try:
+            obs = self.envs.observe(need, self.wants, prev)
         except Exception as exc:  # noqa: BLE001
-            out.failure_reason, out.error = "env_error", _error(exc)
-            break
-        if (terminated and stop_on_success) or truncated:
-            break
-    out.success = bool(info.get("success", False)) and out.failure_reason is None
-    if out.failure_reason is None and not out.success:
-        out.failure_reason = "timeout"
-    out.progress = progress_of(info)
-    return out
+            for i in need:
+                yield self._end(slots, i, "env_error", error_text(exc))
+            return
+        try:
+            chunks = split_chunks(self.policy.act(obs, np.asarray(need)), len(need))
+        except Exception as exc:  # noqa: BLE001
+            for i in need:
+                yield self._end(slots, i, "policy_error", error_text(exc))
+            return
+        dt = time.perf_counter() - t0
+        for i, chunk in zip(need, chunks, strict=True):
+            slot = slots[i]
+            slot.calls, slot.latency = slot.calls + 1, slot.latency + dt
+            problem = chunk_problem(chunk)
+            if problem:
+                yield self._end(slots, i, "policy_error", f"ValueError: {problem}")
+            else:
+                slot.queue.extend(chunk)
+
+    def _step(self, slots) -> Iterator:
+        active = [i for i, s in enumerate(slots) if s is not None]
+        if not active:
+            return
+        actions = np.stack([s.prev if s is not None else self.envs.qpos_action(i) for i, s in enumerate(slots)])
+        for i in active:
+            actions[i] = slots[i].queue.popleft()
+        results = self.envs.step(actions, active)
+        for i in active:
+            slot, res = slots[i], results[i]
+            if isinstance(res, BaseException):
+                yield self._end(slots, i, "env_error", error_text(res))
+                continue
+            success, terminated, truncated = res
+            slot.hasher.update(actions[i].tobytes())
+            slot.prev, slot.out.steps = actions[i], slot.out.steps + 1
+            slot.out.success_once |= success
+            if (terminated and self.stop_on_success) or truncated:
+                yield self._end(slots, i, None, None)
+
+    def _end(self, slots, i: int, reason: str | None, error: str | None) -> tuple[RolloutSpec, Outcome]:
+        slot = slots[i]
+        out = slot.out
+        out.failure_reason, out.error = reason, error
+        out.success = reason is None and self.envs.final_success(i)
+        if reason is None and not out.success:
+            out.failure_reason = "timeout"
+        out.progress = self._safe(lambda: self.envs.progress(i), {})
+        out.final_state_sha256 = self._safe(lambda: self.envs.final_state_sha256(i), None)
+        out.action_sha256 = slot.hasher.hexdigest()
+        out.latency_ms = round(1e3 * slot.latency / slot.calls, 3) if slot.calls else None
+        out.policy_info = self._safe(lambda: dict(self.policy.episode_info(np.asarray([i]))[0]), {})
+        out.seconds = round(time.perf_counter() - slot.t0, 4)
+        slots[i] = None
+        return slot.spec, out
+
+    @staticmethod
+    def _safe(fn, default):
+        try:
+            return fn()
+        except Exception:  # noqa: BLE001  (a broken env or policy must not lose the record)
+            return default

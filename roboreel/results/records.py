@@ -1,8 +1,9 @@
 """Reading rollout records: ``<results_dir>/<label>/<policy>/<task>/run<K>.jsonl``.
 
-One JSON object per line, one line per finished rollout. The reader needs only
-``task``, ``suite``, ``policy``, ``run`` and ``success`` (and uses ``rollout``,
-``failure_reason``, ``demo_stand_in`` and ``versions.robot_visuals`` when present). The
+One JSON object per line, one line per finished rollout, each a
+``roboreel.protocol.records.RolloutRecord``: the reader parses every line through it (so
+the writer and the reader share one schema; fields older records lack take the type's
+defaults) and keeps the columns a table needs, the row's family and order among them. The
 folders decide a record's cell (label, policy, task), since the policy metadata and the
 tables are found by folder; a file whose records name another suite, policy or task is
 counted where it lies, with a ``RecordWarning``. ``run`` falls back to the file name.
@@ -21,6 +22,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from roboreel.protocol.records import RolloutRecord
+
 RECORD_COLUMNS = (
     "label",
     "policy",
@@ -31,6 +34,10 @@ RECORD_COLUMNS = (
     "failure_reason",
     "demo_stand_in",
     "robot_visuals",
+    "family",
+    "order",
+    "preset",
+    "criterion",
     "file",
     "line",
 )
@@ -83,16 +90,29 @@ def _parse_lines(path: Path) -> list[tuple[int, dict]]:
 def _record_row(record: dict, path: Path, number: int) -> dict:
     if "success" not in record:
         raise ValueError(f"{path}:{number}: record has no 'success' key")
-    versions = record.get("versions") if isinstance(record.get("versions"), dict) else {}
+    # Hand-made and pre-schema files may lack the plan's fields: the folder and the file
+    # name give the cell and the run, a missing rollout stays unknown.
+    label, policy, task = path.parts[-4:-1]
     run = record.get("run")
-    rollout = record.get("rollout")
+    filled = {"task": task, "suite": label, "policy": policy, "bank_entry": -1, **record,
+              "run": int(run) if run is not None else int(RUN_FILE_PATTERN.search(path.name)[1]),
+              "rollout": record.get("rollout", -1) if record.get("rollout") is not None else -1}
+    try:
+        rec = RolloutRecord.from_dict(filled)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{path}:{number}: not a rollout record: {err}") from None
+    versions = rec.versions if isinstance(rec.versions, dict) else {}
     return {
-        "run": int(run) if run is not None else int(RUN_FILE_PATTERN.search(path.name)[1]),
-        "rollout": int(rollout) if rollout is not None else None,
-        "success": bool(record["success"]),
-        "failure_reason": record.get("failure_reason"),
-        "demo_stand_in": record.get("demo_stand_in"),
+        "run": rec.run,
+        "rollout": rec.rollout if rec.rollout >= 0 else None,
+        "success": bool(rec.success),
+        "failure_reason": rec.failure_reason,
+        "demo_stand_in": rec.demo_stand_in,
         "robot_visuals": versions.get("robot_visuals"),
+        "family": rec.family,
+        "order": rec.order,
+        "preset": rec.preset,
+        "criterion": rec.criterion,
         "line": number,
     }
 
@@ -150,6 +170,6 @@ def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -
     rows = [row for path in record_files(Path(results_dir), labels) for row in _read_file(path)]
     frame = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
     frame = frame.astype({"run": "int64", "rollout": "Int64", "success": "bool", "line": "int64"})
-    for column in ("failure_reason", "demo_stand_in", "robot_visuals"):
+    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "criterion"):
         frame[column] = frame[column].astype(object).where(frame[column].notna(), None)
     return _drop_duplicates(frame).reset_index(drop=True)

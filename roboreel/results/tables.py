@@ -164,8 +164,8 @@ def build_table_frame(
     for label in labels:
         in_label = records[records["label"] == label]
         for name in _policy_names(results_dir / label, in_label):
-            meta = read_policy_meta(results_dir / label, name, conf_dirs)
             of_policy = in_label[in_label["policy"] == name]
+            meta = _with_record_placement(read_policy_meta(results_dir / label, name, conf_dirs), of_policy)
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]
                 rows.append(_cell_row(label, meta, task, cell, expected_runs))
@@ -176,6 +176,17 @@ def build_table_frame(
     frame["rank"] = frame["family"].map(family_rank)
     frame = frame.sort_values(["label", "rank", "order", "policy", "task"], na_position="last")
     return _order_columns(frame.drop(columns="rank"), expected_runs).reset_index(drop=True)
+
+
+def _with_record_placement(meta, of_policy: pd.DataFrame):
+    """The records' own family and order (they travel with every record) win over metadata files."""
+    import dataclasses
+
+    for column in ("family", "order"):
+        values = of_policy[column].dropna().unique() if column in of_policy else []
+        if len(values) == 1:
+            meta = dataclasses.replace(meta, **{column: values[0] if column == "family" else float(values[0])})
+    return meta
 
 
 def cell_text(row: pd.Series) -> str:

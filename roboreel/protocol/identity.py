@@ -1,0 +1,115 @@
+"""A job's identity, in one place: suite label, config hash, results root, horizon.
+
+The session, the executors, the callbacks and the scripts import these names from here,
+so the runner (a thin `run(cfg)`) and the session never import each other.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from hydra.utils import to_absolute_path
+from omegaconf import DictConfig, OmegaConf
+
+# Keys that never change a result: they are left out of the config hash. eval.rollouts only
+# says how many rollouts to run (a short run is a prefix of a long one), so it is out too.
+# How rollouts are spread over processes (serial, workers) never changes a record either
+# (tested); the GPU simulation does, so `eval.executor=gpu` stays in (see `config_hash`).
+HASH_EXCLUDED = (
+    "eval.run", "eval.rollouts", "eval.progress_bar", "eval.executor", "eval.workers", "eval.save_videos",
+    "results_dir", "data.root", "demos.root", "bank.data_dir", "overwrite", "logger", "annotator",
+    "benchmark_tasks", "policy.checkpoint", "policy.pretrained", "policy.model.checkpoint",
+    "policy.model.pretrained", "checkpoints_dir",
+)
+GPU_EXECUTORS = ("gpu",)
+
+
+def _drop(tree: dict, dotted: str) -> None:
+    *parents, leaf = dotted.split(".")
+    for key in parents:
+        tree = tree.get(key) if isinstance(tree, dict) else None
+        if not isinstance(tree, dict):
+            return
+    tree.pop(leaf, None)
+
+
+def config_hash(cfg: DictConfig) -> str:
+    """A short hash of the resolved config minus what does not change results.
+
+    Paths are left out. The starting states are checked apart from this, record by
+    record (`RecordLog`'s `same_start`), so that growing a bank leaves records valid. The
+    horizon is hashed as it takes effect (the task's registered one when the config says
+    null), and the simulation backend whenever it is the GPU's.
+    """
+    c = OmegaConf.to_container(cfg, resolve=True)
+    c.pop("hydra", None)
+    executor = (c.get("eval") or {}).get("executor", "serial")
+    for dotted in HASH_EXCLUDED:
+        _drop(c, dotted)
+    if isinstance(c.get("task"), dict) and "id" in c["task"]:
+        c["task"]["max_episode_steps"] = horizon(cfg)
+    if executor in GPU_EXECUTORS:
+        c["sim_backend"] = sim_backend(executor)
+    return hashlib.sha256(json.dumps(c, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def sim_backend(executor: str) -> str:
+    """ManiSkill's simulation backend an executor runs on."""
+    return "physx_cuda" if executor in GPU_EXECUTORS else "physx_cpu"
+
+
+def horizon(cfg: DictConfig) -> int:
+    """The episode horizon: `task.max_episode_steps` when set, else the task's registered one.
+
+    The registration (`@register_task(..., max_episode_steps=...)`) is the one place a task
+    states it; a config sets it only to shorten runs (tests, smoke checks).
+    """
+    steps = cfg.task.get("max_episode_steps")
+    if steps is not None:
+        return int(steps)
+    from roboreel.tasks import TASKS
+
+    return int(TASKS.get(cfg.task.id).MAX_EPISODE_STEPS)
+
+
+def suite_label(suite: DictConfig) -> str:
+    """ND, WD, ED, or PD-clean / PD-distract for a suite with settings."""
+    return f"{suite.name}-{suite.setting}" if suite.get("setting") else suite.name
+
+
+def suite_distract(suite: DictConfig) -> bool:
+    """Whether the suite evaluates in the distracted env (and so on the distracted bank)."""
+    if suite.get("setting"):
+        return bool(suite.settings[suite.setting])
+    return bool(suite.distract)
+
+
+def sweep_labels(suite: DictConfig) -> list[str]:
+    """Every suite label a multirun over this suite can write (both settings for PD)."""
+    if suite.get("settings"):
+        return [f"{suite.name}-{s}" for s in suite.settings]
+    return [suite.name]
+
+
+def results_root(cfg: DictConfig) -> Path:
+    """The results folder as an absolute path (Hydra may have changed the working directory)."""
+    return Path(to_absolute_path(str(cfg.results_dir)))
+
+
+def record_path(results_dir: str | Path, label: str, policy: str, task: str, run: int) -> Path:
+    """`<results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl`."""
+    return Path(results_dir) / label / policy / task / f"run{run}.jsonl"
+
+
+def write_policy_meta(label_dir: Path, cfg: DictConfig) -> None:
+    """`<label>/<policy>/policy.json`: the policy's row placement, for tables made before records say it."""
+    p = cfg.policy
+    meta = dict(name=p.name, display_name=p.display_name, family=p.family, order=p.order,
+                preset=p.get("preset"), tasks=list(p.tasks) if p.tasks is not None else None)
+    path = label_dir / p.name / "policy.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{id(meta)}.tmp")
+    tmp.write_text(json.dumps(meta, indent=2) + "\n")
+    tmp.replace(path)

@@ -1,0 +1,154 @@
+"""The executor's view of the simulation: B sub-envs restored, observed and stepped together.
+
+`CPUEnvs` holds B ManiSkill CPU envs (B = 1 in the serial and workers executors) and
+steps only the sub-envs still in an episode. `GPUEnvs` (in `roboreel.protocol.gpu`) is
+one ManiSkill env with `num_envs = B` on the GPU simulation. Both give the rollout loop
+the same five calls: `restore`, `observe`, `step`, `final_state_sha256`, `progress`.
+Observations are assembled only as the policy declares them (`Policy.observations`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from roboreel.banks.bank import BankEntry, restore
+from roboreel.policies.base import EnvSpec
+from roboreel.tasks.proprio import PROPRIO_DIM, proprio_state
+
+_NOT_PROGRESS = {"success", "fail", "elapsed_steps"}
+
+
+def _scalar(v, i: int = 0):
+    """Sub-env i's value of an info entry, as a plain JSON value (or None)."""
+    if isinstance(v, torch.Tensor):
+        v = v.reshape(-1)[i].item() if v.numel() > i else (v.reshape(-1)[0].item() if v.numel() else None)
+    if isinstance(v, np.ndarray):
+        v = v.reshape(-1)[i].item() if v.size > i else None
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        v = round(v, 5)
+    return v if v is None or isinstance(v, bool | int | float | str) else None
+
+
+def progress_of(info: dict, i: int = 0) -> dict:
+    """The partial progress `evaluate()` reported for sub-env i, as plain JSON values."""
+    out = {}
+    for k, v in info.items():
+        if k in _NOT_PROGRESS:
+            continue
+        value = _scalar(v, i)
+        if value is not None or v is None:
+            out[k] = value
+    return out
+
+
+def state_sha256(state: dict, i: int = 0) -> str:
+    """Digest of sub-env i's simulator state (ManiSkill's nested state dict, float32 bytes)."""
+    h = hashlib.sha256()
+
+    def walk(prefix: str, node) -> None:
+        for key in sorted(node):
+            value = node[key]
+            if isinstance(value, dict):
+                walk(f"{prefix}{key}/", value)
+            else:
+                h.update(f"{prefix}{key}".encode())
+                h.update(np.ascontiguousarray(value[i].detach().cpu().numpy(), dtype=np.float32).tobytes())
+
+    walk("", state)
+    return h.hexdigest()
+
+
+def object_poses(env, i: int = 0) -> dict[str, np.ndarray]:
+    """Each task object's pose (x, y, z, qw, qx, qy, qz) in sub-env i (an articulation: its root)."""
+    out = {}
+    for key, built in env.task_objects.items():
+        entity = getattr(built.entity, "root", built.entity)
+        out[key] = entity.pose.raw_pose[i].detach().cpu().numpy().astype(np.float32)
+    return out
+
+
+class CPUEnvs:
+    """B independent ManiSkill CPU envs behind the batched calls.
+
+    Args:
+        envs: gym envs made by `roboreel.tasks.make_env` (one sub-env each).
+        cameras: the cameras rendered for the policy.
+    """
+
+    sim_backend = "physx_cpu"
+
+    def __init__(self, envs: Sequence, cameras: Sequence[str] = ()):
+        self.envs, self.cameras = list(envs), tuple(cameras)
+        self.num_envs = len(self.envs)
+        self._obs: list = [None] * self.num_envs
+        self._info: list[dict] = [{} for _ in self.envs]
+
+    def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
+        env = self.envs[0]
+        u = env.unwrapped
+        w, h = u.camera_size
+        return EnvSpec(num_envs=self.num_envs, action_low=env.action_space.low.copy(),
+                       action_high=env.action_space.high.copy(), proprio_dim=PROPRIO_DIM, cameras=self.cameras,
+                       image_size=(w, h), device="cpu", control_freq=int(u.control_freq), task=task,
+                       max_episode_steps=max_episode_steps)
+
+    def unwrapped(self, i: int):
+        return self.envs[i].unwrapped
+
+    def restore(self, env_idx: Sequence[int], entries: Sequence[BankEntry]) -> None:
+        for i, entry in zip(env_idx, entries, strict=True):
+            self._obs[i], self._info[i] = restore(self.envs[i], entry)
+
+    def qpos_action(self, i: int) -> np.ndarray:
+        """The action that holds sub-env i's arm where it is, gripper open (the start's 'previous action')."""
+        qpos = self.envs[i].unwrapped.agent.robot.get_qpos()[0, :7].cpu().numpy()
+        return np.hstack([qpos, 1.0]).astype(np.float32)
+
+    def observe(self, env_idx: Sequence[int], wants: Sequence[str], prev_actions: np.ndarray) -> dict:
+        """The batched observation of sub-envs `env_idx`: only the keys in `wants`."""
+        out: dict = {}
+        if "proprio" in wants:
+            out["proprio"] = np.stack([proprio_state(self.envs[i].unwrapped.agent, prev_actions[b])
+                                       for b, i in enumerate(env_idx)])
+        if "images" in wants and self.cameras:
+            out["images"] = {cam: np.stack([self._obs[i]["sensor_data"][f"{cam}_camera"]["rgb"][0].numpy()
+                                            for i in env_idx]) for cam in self.cameras}
+        if "keypoints" in wants:
+            from roboreel.demos.synth import keypoints_now
+
+            out["keypoints"] = np.stack([keypoints_now(self.envs[i].unwrapped)[2] for i in env_idx])
+        if "object_poses" in wants:
+            poses = [object_poses(self.envs[i].unwrapped) for i in env_idx]
+            out["object_poses"] = {k: np.stack([p[k] for p in poses]) for k in poses[0]}
+        return out
+
+    def step(self, actions: np.ndarray, active: Sequence[int]) -> dict:
+        """Step the active sub-envs; {i: (success, terminated, truncated)}, or the exception
+        a sub-env raised (its rollout alone becomes an env_error). Inactive ones do not move."""
+        out: dict = {}
+        for i in active:
+            try:
+                self._obs[i], _, terminated, truncated, self._info[i] = self.envs[i].step(actions[i])
+                out[i] = (bool(self._info[i]["success"]), bool(terminated), bool(truncated))
+            except Exception as exc:  # noqa: BLE001  (recorded, the other sub-envs go on)
+                out[i] = exc
+        return out
+
+    def final_success(self, i: int) -> bool:
+        return bool(self._info[i].get("success", False))
+
+    def progress(self, i: int) -> dict:
+        return progress_of(self._info[i])
+
+    def final_state_sha256(self, i: int) -> str:
+        return state_sha256(self.envs[i].unwrapped.get_state_dict())
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()

@@ -1,0 +1,135 @@
+"""What one process needs to run rollouts of a run: env(s), policy, bank, demos.
+
+The serial executor makes one `RolloutWorker` in the job's process; the workers executor
+one in each worker process; the gpu executor one over ManiSkill's GPU sub-envs. Each
+turns planned rollouts into `RolloutRecord`s through the same `RolloutLoop`, so the
+executor never changes a record (tested).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import logging
+from collections.abc import Iterable, Iterator
+
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+import roboreel
+from roboreel.policies.base import Episode, as_batched
+from roboreel.protocol.cell import RolloutSpec
+from roboreel.protocol.identity import horizon, suite_distract, suite_label
+from roboreel.protocol.records import RolloutRecord
+from roboreel.protocol.rollout import RolloutLoop
+from roboreel.tasks.distractors import DISTRACTOR_VERSION
+
+log = logging.getLogger("roboreel")
+# Libraries a learned policy's numbers depend on: their versions go into every record.
+STACK = ("torch", "lerobot", "transformers")
+
+
+def build(node, **kwargs):
+    """`hydra.utils.instantiate`, re-raising the constructor's own error (not Hydra's wrapper).
+
+    Our errors (a missing bank, an unknown name) carry the fix in their message; Hydra's
+    InstantiationException would bury it under its own text.
+    """
+    try:
+        return instantiate(node, **kwargs)
+    except InstantiationException as exc:
+        cause = exc.__cause__
+        if cause is None:
+            raise
+        cause.add_note(f"(while building {node.get('_target_', node)} from the config)")
+        raise cause from None
+
+
+def stack_versions() -> dict:
+    out = {}
+    for name in STACK:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def build_env(cfg: DictConfig, cameras, **overrides):
+    """The task's env as the config describes it (one CPU sub-env unless overridden)."""
+    assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
+    return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
+                 max_episode_steps=horizon(cfg),
+                 env_kwargs=OmegaConf.to_container(cfg.task.env_kwargs, resolve=True), assets=assets, **overrides)
+
+
+class RolloutWorker:
+    """Builds a run's env, policy, bank and demos in this process and runs rollouts.
+
+    Args:
+        cfg: the job's composed config.
+        template: the per-run fields of every record (cell, identity, config hash, executor).
+        envs: a ready `CPUEnvs` / `GPUEnvs` factory `(cfg, cameras) -> envs`; one CPU env by default.
+    """
+
+    def __init__(self, cfg: DictConfig, template: dict, envs=None):
+        self.cfg, self.task, self.template = cfg, cfg.task.id, dict(template)
+        self.label, distract = suite_label(cfg.suite), suite_distract(cfg.suite)
+        self.bank = build(cfg.bank, task=self.task, distract=distract)
+        self.policy = as_batched(build(cfg.policy.model))
+        self.demos = build(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
+        self.watch = self.demos is not None and self.policy.uses_demo
+        if envs is None:
+            from roboreel.protocol.simenvs import CPUEnvs
+
+            envs = lambda c, cams: CPUEnvs([build_env(c, cams)], cams)  # noqa: E731
+        self.envs = envs(cfg, tuple(self.policy.cameras))
+        self.spec = self.envs.spec(self.task, horizon(cfg))
+        self.policy.setup(self.spec)
+        self.versions = self._versions()
+        self._stand_in: dict[int, bool | None] = {}
+
+    def prepare_demos(self, ids) -> None:
+        """Open (after rendering any missing stand-ins) the demos a run shows."""
+        if self.watch:
+            self.demos.prepare(sorted(ids))
+
+    def _versions(self) -> dict:
+        import mani_skill
+        import sapien
+
+        u = self.envs.unwrapped(0)
+        return dict(roboreel=roboreel.__version__, mani_skill=mani_skill.__version__, sapien=sapien.__version__,
+                    **stack_versions(), bank_sha256=self.bank.sha256, env_version=u.ENV_VERSION,
+                    robot_visuals="lowpoly" if u.robot_uids.endswith("lowpoly") else "original",
+                    **({"distractor_version": DISTRACTOR_VERSION} if self.bank.distract else {}),
+                    **{f"policy_{k}": v for k, v in self.policy.provenance().items()})
+
+    def episode(self, spec: RolloutSpec, i: int) -> Episode:
+        entry = self.bank.entry(spec.bank_entry)
+        demo = self.demos.open(spec.demo_id) if self.watch else None
+        self._stand_in[spec.rollout] = None if demo is None else bool(demo.stand_in)
+        return Episode(task=self.task, description=self.cfg.task.description, demo=demo,
+                       action_space=self.spec.action_space(), seed=entry.seed,
+                       env=self.envs.unwrapped(i) if self.policy.privileged else None,
+                       info=dict(suite=self.label, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry))
+
+    def run(self, specs: Iterable[RolloutSpec], refill: bool = True) -> Iterator[RolloutRecord]:
+        """Run the planned rollouts; yield each record as its rollout finishes."""
+        loop = RolloutLoop(self.envs, self.policy, self.bank.entry, self.episode,
+                           stop_on_success=self.cfg.eval.stop_on_success, refill=refill)
+        for spec, out in loop.run(specs):
+            yield RolloutRecord(
+                **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,
+                demo_id=spec.demo_id, demo_stand_in=self._stand_in.pop(spec.rollout, None),
+                success=out.success, success_once=out.success_once, steps=out.steps, seconds=out.seconds,
+                failure_reason=out.failure_reason, error=out.error, progress=out.progress,
+                policy_info=out.policy_info, latency_ms=out.latency_ms, action_sha256=out.action_sha256,
+                final_state_sha256=out.final_state_sha256, sim_backend=self.envs.sim_backend,
+                num_envs=self.envs.num_envs,
+                versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
+
+    def close(self) -> None:
+        for thing in (getattr(self, "policy", None), getattr(self, "envs", None)):
+            if thing is not None:
+                thing.close()

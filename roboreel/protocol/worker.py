@@ -8,6 +8,7 @@ executor never changes a record (tested).
 
 from __future__ import annotations
 
+import gc
 import importlib.metadata
 import logging
 from collections.abc import Iterable, Iterator
@@ -55,6 +56,23 @@ def stack_versions() -> dict:
     return out
 
 
+_GC = {"frozen": False}
+
+
+def freeze_gc_once() -> None:
+    """Move every object alive now (imports, the config) out of the collector's reach, once a process.
+
+    ManiSkill's reconfigure, which every exact restore runs, ends with a full
+    `gc.collect()`. With torch, sapien and mani_skill loaded that walks about 300,000
+    objects: measured 170 of a restore's 280 ms on pick_cube. After the freeze it walks
+    only what was made since (the scenes), which it still collects. Done before the
+    first env is built, so no scene is ever frozen.
+    """
+    if not _GC["frozen"]:
+        gc.freeze()
+        _GC["frozen"] = True
+
+
 def build_env(cfg: DictConfig, cameras, **overrides):
     """The task's env as the config describes it (one CPU sub-env unless overridden)."""
     assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
@@ -79,6 +97,7 @@ class RolloutWorker:
         self.policy = as_batched(build(cfg.policy.model))
         self.demos = build(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
         self.watch = self.demos is not None and self.policy.uses_demo
+        freeze_gc_once()
         if envs is None:
             from roboreel.protocol.simenvs import CPUEnvs
 

@@ -27,7 +27,8 @@ def resolve_robot_visuals(robot_visuals: str) -> str:
 def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
              camera_height: int = 224, distract: bool = False, robot_visuals: str = "auto",
              max_episode_steps: int | None = None, env_kwargs: dict | None = None,
-             assets: dict | None = None, obs_mode: str | None = None) -> gym.Env:
+             assets: dict | None = None, obs_mode: str | None = None, num_envs: int = 1,
+             sim_backend: str = "physx_cpu") -> gym.Env:
     """Create the ManiSkill env of a RoboReel task.
 
     Args:
@@ -40,6 +41,8 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         env_kwargs: task parameters (tolerances, sizes) passed to the env class.
         assets: per-object builder overrides (callables taking scene and name).
         obs_mode: ManiSkill observation mode; defaults to "rgb" with cameras, else "none".
+        num_envs: parallel sub-envs (more than one only on the GPU simulation).
+        sim_backend: "physx_cpu" or "physx_cuda" (the gpu executor).
     """
     cls = TASKS.get(task)
     kwargs = dict(env_kwargs or {})
@@ -56,5 +59,7 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         distract=distract,
         max_episode_steps=max_episode_steps or cls.MAX_EPISODE_STEPS,
         render_mode=None,
+        num_envs=num_envs,
+        sim_backend=sim_backend,
         **kwargs,
     )

@@ -1,0 +1,157 @@
+"""`eval.executor=gpu`: a run's rollouts as the sub-envs of one ManiSkill GPU env.
+
+`GPUEnvs` gives the rollout loop the same calls as `CPUEnvs` over one env made with
+`sim_backend="physx_cuda"` and `num_envs = rollouts`: each sub-env is restored from its
+own bank entry (one batched `reset_to_env_states` over the stacked entry states), the
+policy sees one batch per step, and a finished sub-env holds its last action (the GPU
+steps every sub-scene) while the loop ignores it.
+
+Distractors: a distracted env draws its clutter when the scene loads, and on the GPU
+every sub-scene is loaded once, so the clutter of each sub-scene would have to be built
+per sub-scene at load time from the entries. That builder is not written yet: distracted
+suites (WD, ED, PD-distract) refuse the gpu executor and say so.
+
+Checked on the CPU (tests): the refusals, the state stacking, and the rollout loop with
+B > 1 sub-envs (`CPUEnvs`). Not run here (no CUDA): the GPU env itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from roboreel.banks.bank import BankEntry
+from roboreel.policies.base import EnvSpec
+from roboreel.protocol.identity import suite_distract
+from roboreel.protocol.simenvs import object_poses, progress_of, state_sha256
+from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
+
+
+class GPUUnavailable(RuntimeError):
+    """The gpu executor was asked for where it cannot run."""
+
+
+def check_gpu(cfg: DictConfig, privileged: bool) -> None:
+    """Refuse what the gpu executor cannot run, with what to use instead."""
+    if privileged:
+        raise GPUUnavailable(
+            f"policy {cfg.policy.name} is privileged (it reads one env's simulator, as the oracle does) and runs only "
+            "with eval.executor=serial or eval.executor=workers; the gpu executor hands policies observations only")
+    if suite_distract(cfg.suite):
+        raise GPUUnavailable(
+            f"suite {cfg.suite.name} is distracted: per-sub-scene distractors are not built on the GPU yet; "
+            "use eval.executor=serial or workers for it")
+    if not torch.cuda.is_available():
+        raise GPUUnavailable("eval.executor=gpu needs a CUDA device (torch.cuda.is_available() is False here); "
+                             "use eval.executor=serial or eval.executor=workers eval.workers=auto on a CPU")
+
+
+def stack_states(entries: Sequence[BankEntry], device) -> dict:
+    """The entries' state dicts stacked into one of (B, D) tensors (every entry must hold the same actors)."""
+    keys = set(entries[0].state)
+    for e in entries[1:]:
+        if set(e.state) != keys:
+            raise ValueError(f"bank entries {entries[0].index} and {e.index} hold different actors; "
+                             "they cannot share one batched restore")
+    out: dict = {}
+    for key in sorted(keys):
+        group, name = key.split("/", 1)
+        rows = np.stack([e.state[key] for e in entries])
+        out.setdefault(group, {})[name] = torch.from_numpy(rows).to(device)
+    return out
+
+
+class GPUEnvs:
+    """One ManiSkill env with `num_envs` sub-envs on the GPU simulation.
+
+    Args:
+        cfg: the job's config (the env is built as `build_env` builds it).
+        cameras: the cameras rendered for the policy.
+        num_envs: sub-envs (one per rollout of the run).
+    """
+
+    sim_backend = "physx_cuda"
+
+    def __init__(self, cfg: DictConfig, cameras: Sequence[str], num_envs: int):
+        from roboreel.protocol.worker import build_env
+
+        self.cameras, self.num_envs = tuple(cameras), int(num_envs)
+        self.env = build_env(cfg, cameras, num_envs=self.num_envs, sim_backend="physx_cuda")
+        self.u = self.env.unwrapped
+        self._obs, self._info = None, {}
+        self._final: dict[int, tuple[bool, dict]] = {}
+
+    def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
+        space = self.env.unwrapped.single_action_space
+        w, h = self.u.camera_size
+        return EnvSpec(num_envs=self.num_envs, action_low=space.low.copy(), action_high=space.high.copy(),
+                       proprio_dim=PROPRIO_DIM, cameras=self.cameras, image_size=(w, h), device=str(self.u.device),
+                       control_freq=int(self.u.control_freq), task=task, max_episode_steps=max_episode_steps)
+
+    def unwrapped(self, i: int):
+        return self.u
+
+    def restore(self, env_idx: Sequence[int], entries: Sequence[BankEntry]) -> None:
+        idx = torch.as_tensor(list(env_idx), device=self.u.device)
+        states = stack_states(entries, self.u.device)
+        self._obs, self._info = self.env.reset(seed=[e.seed for e in entries],
+                                               options=dict(env_idx=idx, reset_to_env_states=dict(env_states=states)))
+
+    def qpos_action(self, i: int) -> np.ndarray:
+        qpos = self.u.agent.robot.get_qpos()[i, :7].cpu().numpy()
+        return np.hstack([qpos, 1.0]).astype(np.float32)
+
+    def observe(self, env_idx: Sequence[int], wants: Sequence[str], prev_actions: np.ndarray) -> dict:
+        idx = torch.as_tensor(list(env_idx), device=self.u.device)
+        out: dict = {}
+        if "proprio" in wants:
+            out["proprio"] = self._proprio(idx, prev_actions)
+        if "images" in wants and self.cameras:
+            out["images"] = {cam: self._obs["sensor_data"][f"{cam}_camera"]["rgb"][idx].cpu().numpy()
+                             for cam in self.cameras}
+        if "object_poses" in wants:
+            poses = [object_poses(self.u, int(i)) for i in env_idx]
+            out["object_poses"] = {k: np.stack([p[k] for p in poses]) for k in poses[0]}
+        if "keypoints" in wants:
+            raise NotImplementedError("keypoints are assembled per single env (roboreel.demos.synth.keypoints_now); "
+                                      "use eval.executor=serial or workers for keypoint policies")
+        return out
+
+    def _proprio(self, idx: torch.Tensor, prev_actions: np.ndarray) -> np.ndarray:
+        agent = self.u.agent
+        out = np.empty((len(idx), PROPRIO_DIM), dtype=np.float32)
+        out[:, PROPRIO_LAYOUT["qpos"]] = agent.robot.get_qpos()[idx].cpu().numpy()
+        out[:, PROPRIO_LAYOUT["qvel"]] = agent.robot.get_qvel()[idx].cpu().numpy()
+        out[:, PROPRIO_LAYOUT["prev_action"]] = prev_actions
+        raw = agent.tcp.pose.raw_pose[idx].cpu().numpy()
+        out[:, PROPRIO_LAYOUT["tcp_pos"]], out[:, PROPRIO_LAYOUT["tcp_quat"]] = raw[:, :3], raw[:, 3:7]
+        out[:, PROPRIO_LAYOUT["tcp_lin_vel"]] = agent.tcp.linear_velocity[idx].cpu().numpy()
+        return out
+
+    def step(self, actions: np.ndarray, active: Sequence[int]) -> dict:
+        """Step every sub-env (masked ones hold their last action); results for the active ones."""
+        try:
+            self._obs, _, terminated, truncated, self._info = self.env.step(torch.as_tensor(actions, device=self.u.device))
+        except Exception as exc:  # noqa: BLE001  (one simulator for all: every active rollout fails)
+            return {i: exc for i in active}
+        success = self._info["success"].cpu().numpy()
+        term, trunc = terminated.cpu().numpy(), truncated.cpu().numpy()
+        out = {i: (bool(success[i]), bool(term[i]), bool(trunc[i])) for i in active}
+        for i in active:  # what the record needs is read now: the sub-env keeps stepping after it ends
+            self._final[i] = (bool(success[i]), progress_of(self._info, i))
+        return out
+
+    def final_success(self, i: int) -> bool:
+        return self._final.get(i, (False, {}))[0]
+
+    def progress(self, i: int) -> dict:
+        return self._final.get(i, (False, {}))[1]
+
+    def final_state_sha256(self, i: int) -> str:
+        return state_sha256(self.u.get_state_dict(), i)
+
+    def close(self) -> None:
+        self.env.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from roboreel.policies.base import Policy
 from roboreel.policies.reference import ZeroMotionPolicy
 
 
@@ -39,3 +40,103 @@ class DemoWatchingPolicy(ZeroMotionPolicy):
         assert episode.demo is not None, "a demo-conditioned policy got no demo"
         self.first_frame = episode.demo.frames(episode.demo.cameras[0], [0])
         super().reset(episode)
+
+
+class SuicidalPolicy(ZeroMotionPolicy):
+    """Holds still, but kills its own process on the rollouts listed in `die_on` (a worker dying mid-rollout)."""
+
+    def __init__(self, die_on=(1,), once_flag: str | None = None):
+        self.die_on, self.once_flag = set(die_on), once_flag
+
+    def reset(self, episode):
+        super().reset(episode)
+        self._rollout, self._n = episode.info["rollout"], 0
+
+    def act(self, obs):
+        self._n += 1
+        if self._rollout in self.die_on and self._n == 3:
+            import os
+            import signal
+            from pathlib import Path
+
+            if self.once_flag is None or not Path(self.once_flag).exists():
+                if self.once_flag is not None:
+                    Path(self.once_flag).touch()
+                os.kill(os.getpid(), signal.SIGKILL)
+        return super().act(obs)
+
+
+class HistoryPolicy(Policy):
+    """Batched, history-dependent: each sub-env's chunk depends on its demo and every proprio it saw.
+
+    `leak=True` makes a batch-wide history instead (the bug the per-sub-env test must catch).
+    """
+
+    observations = ("proprio",)
+
+    def __init__(self, leak: bool = False):
+        self.leak, self.log = leak, []
+
+    def setup(self, spec):
+        super().setup(spec)
+        self.memory = np.zeros((spec.num_envs, 8), dtype=np.float64)
+        self.home = np.zeros((spec.num_envs, 8), dtype=np.float32)
+
+    def reset(self, episodes, env_idx):
+        for ep, i in zip(episodes, env_idx, strict=True):
+            self.memory[i] = float(ep.demo)  # the "demo" is a number in these tests
+            self.home[i] = np.zeros(8, np.float32)
+
+    def act(self, obs, env_idx):
+        q = obs["proprio"][:, :8].astype(np.float64)
+        if self.leak:
+            self.memory[env_idx] += q.mean(axis=0)
+        else:
+            self.memory[env_idx] += q
+        chunk = np.repeat(obs["proprio"][:, None, :8], 3, axis=1).copy()
+        chunk[:, :, 7] = 1.0
+        chunk[:, :, :7] += (1e-3 * np.tanh(self.memory[env_idx, :7]))[:, None].astype(np.float32)
+        for b, i in enumerate(env_idx):
+            self.log.append((int(i), chunk[b].tobytes()))
+        return chunk
+
+
+class FlakyBatchPolicy(ZeroMotionPolicy):
+    """Per-env policy whose chunk for the rollouts in `nan_on` holds a NaN."""
+
+    def __init__(self, nan_on=(1,)):
+        self.nan_on = set(nan_on)
+
+    def reset(self, episode):
+        super().reset(episode)
+        self._bad = episode.info["rollout"] in self.nan_on
+
+    def act(self, obs):
+        out = np.array(super().act(obs), dtype=np.float32)
+        if self._bad:
+            out[3] = np.nan
+        return out
+
+    def provenance(self):
+        return {"checkpoint_sha256": "0" * 64}
+
+
+class ShortBatchPolicy(Policy):
+    """Batched policy that answers one sub-env too few."""
+
+    observations = ("proprio",)
+
+    def act(self, obs, env_idx):
+        q = obs["proprio"][:, :8].copy()
+        q[:, 7] = 1.0
+        return q[:-1, None, :]
+
+
+class SlowPolicy(ZeroMotionPolicy):
+    """Holds still, slowly (a job that keeps its run file for a while)."""
+
+    def act(self, obs):
+        import time
+
+        time.sleep(0.05)
+        return super().act(obs)

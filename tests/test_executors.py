@@ -1,0 +1,259 @@
+"""The batched contract and the executors on the real simulator: same records whatever runs them.
+
+Worker pools are shared through `roboreel.protocol.pool.shared_pool`, so the tests that
+use two workers pay for starting them once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import roboreel
+from roboreel.policies.base import PerEnvPolicy
+from roboreel.protocol.cell import RolloutSpec
+from roboreel.protocol.executors import ExecutorError
+from roboreel.protocol.lock import RunFileLocked
+from roboreel.protocol.pool import WorkerDied
+from roboreel.protocol.records import RolloutRecord, read_run_file
+from roboreel.protocol.rollout import RolloutLoop
+from roboreel.protocol.simenvs import CPUEnvs
+from roboreel.protocol.worker import RolloutWorker, build, build_env
+from roboreel.registry import UnknownNameError
+from tests.conftest import REPO
+
+FAST = ("suite=PD", "suite.setting=clean", "eval.progress_bar=false")
+# What may differ between executors: timings, and the executor's own name.
+TIMING = {"seconds", "latency_ms", "executor"}
+
+
+def _records(path):
+    return sorted(read_run_file(path), key=lambda r: r.rollout)
+
+
+def _comparable(rec: RolloutRecord) -> dict:
+    return {k: v for k, v in rec.__dict__.items() if k not in TIMING}
+
+
+def test_record_round_trip_path_and_schema(tmp_path):
+    rec = RolloutRecord(task="pick_cube", suite="ND", policy="oracle", run=2, rollout=5, bank_entry=45,
+                        success=True, progress={"lifted": 0.04}, versions={"roboreel": "0.1.0"})
+    assert RolloutRecord.from_json(rec.to_json()) == rec
+    assert rec.path(tmp_path) == tmp_path / "ND/oracle/pick_cube/run2.jsonl"
+    with pytest.raises(ValueError, match="does not define"):
+        RolloutRecord.from_dict({**json.loads(rec.to_json()), "sucess": True})
+    with pytest.raises(ValueError, match="required fields"):
+        RolloutRecord.from_dict({"task": "pick_cube"})
+
+
+@pytest.mark.parametrize("executor", ["workers=1", "workers=2"])
+def test_workers_give_the_serial_records(compose, tmp_path, executor):
+    """Random and oracle on two tasks: same actions (hash), records and final states as serial."""
+    n = executor.split("=")[1]
+    for task in ("pick_cube", "push_cube"):
+        for policy, extra in (("random", ("task.max_episode_steps=40",)), ("oracle", ())):
+            base = (*FAST, f"task={task}", f"policy={policy}", "eval.rollouts=2", *extra)
+            serial_dir, workers_dir = tmp_path / "serial", tmp_path / "workers"
+            if not (serial_dir / f"PD-clean/{policy}/{task}/run0.jsonl").exists():
+                roboreel.run(compose(*base, f"results_dir={serial_dir}"))
+            roboreel.run(compose(*base, f"results_dir={workers_dir}", "eval.executor=workers", f"eval.workers={n}"))
+            serial = _records(serial_dir / f"PD-clean/{policy}/{task}/run0.jsonl")
+            workers = _records(workers_dir / f"PD-clean/{policy}/{task}/run0.jsonl")
+            assert [r.executor for r in workers] == ["workers"] * 2
+            assert [_comparable(r) for r in workers] == [_comparable(r) for r in serial]
+            assert all(r.action_sha256 and r.final_state_sha256 for r in serial)
+            if policy == "oracle":
+                assert all(r.success for r in serial)
+            (workers_dir / f"PD-clean/{policy}/{task}/run0.jsonl").unlink()
+
+
+@pytest.fixture(scope="module")
+def two_envs():
+    """Two CPU pick_cube envs with a 30-step horizon, the bank, and the config they came from."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from roboreel.config import register_configs
+
+    register_configs()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = hydra_compose("config", overrides=[*FAST, "task.max_episode_steps=30", "eval.rollouts=4"])
+    GlobalHydra.instance().clear()
+    envs = CPUEnvs([build_env(cfg, ()), build_env(cfg, ())])
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    yield envs, bank, cfg
+    envs.close()
+
+
+def _loop(envs, policy, bank, demos: dict, specs):
+    from roboreel.policies.base import Episode
+
+    spec = envs.spec("pick_cube", 30)
+    policy.setup(spec)
+
+    def episode(s, i):
+        return Episode(task="pick_cube", description="", demo=demos[s.rollout], action_space=spec.action_space(),
+                       seed=bank.entry(s.bank_entry).seed, info=dict(rollout=s.rollout))
+
+    return dict(RolloutLoop(envs, policy, bank.entry, episode).run(specs))
+
+
+def test_policy_state_is_per_sub_env(two_envs):
+    """Sub-env 0's chunks are bit-identical whatever sub-env 1 is shown; a batch-wide memory is caught."""
+    from tests.policies import HistoryPolicy
+
+    envs, bank, _ = two_envs
+    specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
+
+    def env0_chunks(policy, demo1):
+        outs = _loop(envs, policy, bank, {0: 1.0, 1: demo1}, specs)
+        return [c for i, c in policy.log if i == 0], outs[specs[0]]
+
+    for make in (HistoryPolicy,):  # learned baselines add their tiny presets here
+        a, out_a = env0_chunks(make(), 2.0)
+        b, out_b = env0_chunks(make(), 9.0)
+        assert a == b and len(a) == 10  # 30 steps in chunks of 3
+        assert out_a.action_sha256 == out_b.action_sha256 and out_a.final_state_sha256 == out_b.final_state_sha256
+    leaky_a, _ = env0_chunks(HistoryPolicy(leak=True), 2.0)
+    leaky_b, _ = env0_chunks(HistoryPolicy(leak=True), 9.0)
+    assert leaky_a != leaky_b  # the check can fail: a shared memory changes sub-env 0's actions
+
+
+def test_two_sub_env_loop_matches_one_env(two_envs):
+    """The batched loop (the gpu executor's, here on CPU sub-envs) gives each rollout what one env gives."""
+    from roboreel.policies.reference import RandomPolicy
+
+    envs, bank, _ = two_envs
+    specs = [RolloutSpec(0, i, i, None) for i in range(3)]  # 3 rollouts over 2 sub-envs: one is refilled
+    batched = _loop(envs, PerEnvPolicy(RandomPolicy()), bank, dict.fromkeys(range(3)), specs)
+    one = CPUEnvs([envs.envs[0]])
+    single = _loop(one, PerEnvPolicy(RandomPolicy()), bank, dict.fromkeys(range(3)), specs)
+    for s in specs:
+        assert (batched[s].action_sha256, batched[s].final_state_sha256, batched[s].steps) == (
+            single[s].action_sha256, single[s].final_state_sha256, single[s].steps)
+
+
+def test_a_bad_chunk_fails_only_its_rollouts(compose, two_envs, tmp_path):
+    from tests.policies import FlakyBatchPolicy, ShortBatchPolicy
+
+    envs, bank, _ = two_envs
+    specs = [RolloutSpec(0, i, i, None) for i in range(2)]
+    short = _loop(envs, ShortBatchPolicy(), bank, dict.fromkeys(range(2)), specs)
+    assert all(o.failure_reason == "policy_error" and "asked for 2" in o.error for o in short.values())
+    flaky = _loop(envs, PerEnvPolicy(FlakyBatchPolicy(nan_on=[1])), bank, dict.fromkeys(range(2)), specs)
+    assert flaky[specs[1]].failure_reason == "policy_error" and "non-finite" in flaky[specs[1]].error
+    assert flaky[specs[0]].failure_reason == "timeout" and flaky[specs[0]].steps == 30
+    # Through the runner: the record carries the policy's provenance and the stack's versions.
+    cfg = compose(*FAST, "policy=zero", "policy.model._target_=tests.policies.FlakyBatchPolicy",
+                  "+policy.model.nan_on=[0]", "eval.rollouts=1", f"results_dir={tmp_path}")
+    roboreel.run(cfg)
+    (rec,) = read_run_file(tmp_path / "PD-clean/zero/pick_cube/run0.jsonl")
+    assert rec.failure_reason == "policy_error" and rec.versions["policy_checkpoint_sha256"] == "0" * 64
+    assert {"torch", "lerobot", "transformers"} <= set(rec.versions) and rec.versions["torch"]
+
+
+@pytest.mark.parametrize("overrides, error, match", [
+    (("eval.executor=workers", "eval.workers=0"), ExecutorError, "eval.workers=0.*>= 1"),
+    (("eval.executor=gpu", "policy=zero"), RuntimeError, "needs a CUDA device"),
+    (("eval.executor=gpu", "policy=oracle"), RuntimeError, "privileged.*serial or eval.executor=workers"),
+    (("eval.executor=gpu", "policy=zero", "suite.setting=distract"), RuntimeError, "distracted"),
+    (("eval.executor=threads",), UnknownNameError, "known executors: gpu, serial, workers"),
+])
+def test_executor_refusals_say_what_to_use(compose, tmp_path, overrides, error, match):
+    import torch
+
+    if "needs a CUDA" in match and torch.cuda.is_available():
+        pytest.skip("CUDA is present: the gpu executor runs")
+    with pytest.raises(error, match=match):
+        roboreel.run(compose(*FAST, *overrides, f"results_dir={tmp_path}"))
+    assert not list(tmp_path.glob("**/*.jsonl"))
+
+
+def test_a_killed_worker_loses_only_its_rollout(compose, tmp_path):
+    flag = tmp_path / "died"
+    base = (*FAST, "policy=zero", "policy.model._target_=tests.policies.SuicidalPolicy", "+policy.model.die_on=[2]",
+            f"+policy.model.once_flag={flag}", "eval.rollouts=4", "task.max_episode_steps=20",
+            "eval.executor=workers", "eval.workers=2", f"results_dir={tmp_path}")
+    with pytest.raises(WorkerDied, match=r"rollout 2 \(bank entry 2\).*Re-run"):
+        roboreel.run(compose(*base))
+    path = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl"
+    before = [r.rollout for r in read_run_file(path)]
+    assert 2 not in before and len(before) == len(set(before)) >= 1
+    assert not path.with_name("run0.jsonl.lock").exists()
+    roboreel.run(compose(*base))  # resumes; the flag keeps the policy alive this time
+    assert sorted(r.rollout for r in read_run_file(path)) == [0, 1, 2, 3]
+
+
+def test_a_live_lock_is_refused_and_a_stale_one_taken_over(compose, tmp_path, caplog):
+    base = (*FAST, "policy=zero", "eval.rollouts=1", "task.max_episode_steps=5", f"results_dir={tmp_path}")
+    lock = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl.lock"
+    lock.parent.mkdir(parents=True)
+    holder = subprocess.Popen(["sleep", "60"])
+    try:
+        lock.write_text(json.dumps(dict(host=socket.gethostname(), pid=holder.pid, since="then")))
+        with pytest.raises(RunFileLocked, match=f"pid {holder.pid} on {socket.gethostname()}"):
+            roboreel.run(compose(*base))
+    finally:
+        holder.kill()
+        holder.wait()
+    roboreel.run(compose(*base))  # the holder is dead now: its lock is stale
+    assert "taking over the stale lock" in caplog.text and not lock.exists()
+    assert len(read_run_file(lock.with_suffix(""))) == 1
+
+
+def test_two_jobs_on_one_run_file_never_duplicate(tmp_path):
+    """Two jobs started together on one run file: one writes it, the other says who holds it and exits non-zero."""
+    args = [*FAST, "policy=zero", "policy.model._target_=tests.policies.SlowPolicy", "eval.rollouts=4",
+            "task.max_episode_steps=40", f"results_dir={tmp_path}"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    jobs = [subprocess.Popen([sys.executable, str(REPO / "run.py"), *args], cwd=REPO, env=env, text=True,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE) for _ in range(2)]
+    outs = [(p.wait(timeout=300), p.communicate()[1]) for p in jobs]
+    assert sorted(code != 0 for code, _ in outs) == [False, True]
+    assert any("being written by another job (pid" in err for code, err in outs if code)
+    path = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl"
+    assert sorted(r.rollout for r in read_run_file(path)) == list(range(4))
+
+
+def test_gpu_restore_stacks_entry_states():
+    from roboreel.banks import EvaluationBank
+    from roboreel.protocol.gpu import stack_states
+
+    bank = EvaluationBank("pick_cube", False)
+    states = stack_states([bank.entry(i) for i in range(3)], "cpu")
+    for group, named in bank.entry(0).state_dict().items():
+        for name, row in named.items():
+            assert states[group][name].shape == (3, row.shape[1])
+            assert np.array_equal(states[group][name][1].numpy(), bank.entry(1).state_dict()[group][name][0].numpy())
+
+
+@pytest.mark.gpu
+def test_gpu_executor_runs_a_run_as_sub_envs(compose, tmp_path):
+    import torch
+
+    if not torch.cuda.is_available():
+        pytest.skip("no CUDA device")
+    roboreel.run(compose(*FAST, "policy=random", "eval.rollouts=4", "task.max_episode_steps=30",
+                         "eval.executor=gpu", f"results_dir={tmp_path}"))
+    recs = read_run_file(tmp_path / "PD-clean/random/pick_cube/run0.jsonl")
+    assert len(recs) == 4 and all(r.sim_backend == "physx_cuda" and r.num_envs == 4 for r in recs)
+
+
+def test_worker_builds_what_the_config_says(compose, tmp_path):
+    cfg = compose(*FAST, "policy=zero", "task.max_episode_steps=7", f"results_dir={tmp_path}")
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="zero"))
+    try:
+        assert worker.spec.num_envs == 1 and worker.spec.max_episode_steps == 7 and worker.spec.proprio_dim == 36
+        (rec,) = worker.run([RolloutSpec(0, 0, 0, None)])
+        assert rec.steps == 7 and rec.failure_reason == "timeout" and rec.num_envs == 1
+    finally:
+        worker.close()

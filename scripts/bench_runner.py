@@ -1,11 +1,19 @@
-"""Benchmark: the runner's overhead over a bare ManiSkill loop, and the cost of exact replay.
+"""Benchmark: runner overhead, serial vs workers, peak memory, and the cost of exact replay.
 
-Both loops step the same env (pick_cube, state-only, no rendering) from the same restored
-bank entries with the same actions (the random policy's, seeded per entry); the runner
-adds the policy call, the 36-d observation, the record and its fsync. Prints figures
-side by side; asserts nothing (timings belong in a benchmark, not in tests).
+Printed side by side in one run (asserts nothing: timings belong in a benchmark, not in
+tests), and written to results/bench/runner.txt with --out:
 
-    python scripts/bench_runner.py [--rollouts 20] [--steps 280]
+1. runner vs a bare ManiSkill loop: pick_cube, state-only random policy, the same bank
+   entries and the same actions (the random policy's, seeded per entry);
+2. serial vs `eval.executor=workers eval.workers=2` in rollouts per minute, for a
+   state-only policy and a two-camera one (random actions, front + hand rendered), with
+   the worker pool already started (a multirun starts it once) and from cold;
+3. peak resident memory of the parent and of each worker;
+4. the exact restore (reconfigure + set state) per rollout, before and after the
+   collector freeze the runner applies, as a share of a bare rollout; and whether
+   restoring without the rebuild would replay exactly (it does not on every task).
+
+    python scripts/bench_runner.py [--rollouts 20] [--steps 280] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -20,37 +28,40 @@ import numpy as np
 
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
 REPO = Path(__file__).resolve().parents[1]
+FAST = ("suite=PD", "suite.setting=clean", "eval.progress_bar=false")
 
 
 def compose(*overrides):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
 
     from roboreel.config import register_configs
 
     register_configs()
+    GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         return hydra_compose("config", overrides=list(overrides))
 
 
-def time_runner(rollouts: int, steps: int, results_dir: str) -> tuple[float, int, object]:
+def run_job(*overrides) -> tuple[float, list]:
+    """One run through the real session; (wall seconds, records)."""
     from roboreel.protocol.session import RunSession
 
-    cfg = compose("suite=PD", "suite.setting=clean", "policy=random", f"eval.rollouts={rollouts}",
-                  f"task.max_episode_steps={steps}", "eval.progress_bar=false", f"results_dir={results_dir}")
-    session = RunSession(cfg)
-    t0 = time.perf_counter()
-    session.execute()
-    elapsed = time.perf_counter() - t0
-    n_steps = sum(r["steps"] for r in session.records.records)
-    return elapsed, n_steps, session
+    with tempfile.TemporaryDirectory() as tmp:
+        session = RunSession(compose(*FAST, *overrides, f"results_dir={tmp}"))
+        t0 = time.perf_counter()
+        session.execute()
+        elapsed = time.perf_counter() - t0
+        session.close()
+        return elapsed, session.records.records
 
 
-def time_bare(session, rollouts: int) -> tuple[float, int]:
+def bare_loop(env, bank, rollouts: int) -> tuple[float, int]:
     from roboreel.banks import restore
 
-    env, bank, space = session.env, session.bank, session.env.action_space
-    t0, n_steps = time.perf_counter(), 0
+    space, n_steps = env.action_space, 0
+    t0 = time.perf_counter()
     for i in range(rollouts):
         entry = bank.entry(i)
         restore(env, entry)
@@ -64,48 +75,135 @@ def time_bare(session, rollouts: int) -> tuple[float, int]:
     return time.perf_counter() - t0, n_steps
 
 
-def time_resets(session, n: int = 20) -> tuple[float, float]:
+def restore_ms(env, bank, n: int = 20) -> float:
     from roboreel.banks import restore
 
-    env, bank = session.env, session.bank
     t0 = time.perf_counter()
     for i in range(n):
         restore(env, bank.entry(i))
-    exact = (time.perf_counter() - t0) / n
+    return 1e3 * (time.perf_counter() - t0) / n
+
+
+def replay_without_rebuild_is_exact(task: str, steps: int = 60) -> bool:
+    """Entries 0-3 replayed after a rebuild and after a plain set-state: the same final states?"""
+    from roboreel.banks import EvaluationBank
+    from roboreel.protocol.simenvs import state_sha256
+    from roboreel.tasks import make_env
+
+    bank, env = EvaluationBank(task, False), make_env(task, max_episode_steps=steps)
+
+    def final(i: int, reconfigure: bool) -> str:
+        e = bank.entry(i)
+        env.reset(seed=e.seed, options=dict(reconfigure=reconfigure, reset_to_env_states=dict(env_states=e.state_dict())))
+        rng = np.random.default_rng(e.seed)
+        for _ in range(steps):
+            env.step(rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32))
+        return state_sha256(env.unwrapped.get_state_dict())
+
+    rebuilt = [final(i, True) for i in (2, 0, 3, 1)]
+    kept = [final(i, False) for i in (2, 0, 3, 1)]
+    env.close()
+    return rebuilt == kept
+
+
+def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
+    """The runner's own loop (the serial executor's worker writing a record log); (seconds, records, build s)."""
+    from roboreel.protocol.cell import run_plan
+    from roboreel.protocol.records import RecordLog
+    from roboreel.protocol.worker import RolloutWorker
+
     t0 = time.perf_counter()
-    for i in range(n):
-        env.reset(seed=i)
-    plain = (time.perf_counter() - t0) / n
-    return exact, plain
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
+    build_s = time.perf_counter() - t0
+    log = RecordLog(Path(folder) / "run0.jsonl", "bench")
+    t0 = time.perf_counter()
+    for record in worker.run(run_plan(0, rollouts, 3, with_demos=False)):
+        log.append(record)
+    elapsed = time.perf_counter() - t0
+    log.close()
+    worker.close()
+    return elapsed, log.records, build_s
+
+
+def section_overhead(args) -> tuple[list, list]:
+    from roboreel.protocol.worker import build, build_env, freeze_gc_once
+
+    cfg = compose(*FAST, "policy=random", f"task.max_episode_steps={args.steps}")
+    env, bank = build_env(cfg, ()), build(cfg.bank, task="pick_cube", distract=False)
+    bare_loop(env, bank, 2)  # warm-up
+    unfrozen = restore_ms(env, bank)
+    freeze_gc_once()
+    frozen = restore_ms(env, bank)
+    runner_t, bare_t = [], []
+    for _ in range(args.repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            t_run, recs, build_s = runner_loop(cfg, args.rollouts, tmp)
+        t_bare, n_bare = bare_loop(env, bank, args.rollouts)
+        assert sum(r.steps for r in recs) == n_bare  # same episodes, same lengths
+        runner_t.append(t_run)
+        bare_t.append(t_bare)
+    env.close()
+    t_run, t_bare = min(runner_t), min(bare_t)
+    per = t_bare / args.rollouts
+    one = [f"1. pick_cube, state-only random policy, {args.rollouts} rollouts x {n_bare // args.rollouts} steps "
+           f"(best of {args.repeats}; the runner's env and policy build, {build_s:.1f} s once a run, apart)",
+           f"{'':34s}{'runner':>10s}{'bare loop':>12s}{'ratio':>8s}",
+           f"{'wall time (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}   (target <= 1.02)",
+           f"{'env steps / s':34s}{n_bare / t_run:10.1f}{n_bare / t_bare:12.1f}"]
+    four = ["", "4. exact restore (reconfigure + set state), per rollout",
+            f"{'':34s}{'ms':>10s}{'% of a bare rollout':>22s}",
+            f"{'  ManiSkill as it is':34s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
+            f"{'  after gc.freeze (the runner)':34s}{frozen:10.1f}{100 * frozen / 1e3 / per:21.1f}%   (target <= 5%)",
+            f"  (a bare rollout here: {1e3 * per:.0f} ms, its restore included)"]
+    return one, four
+
+
+def section_workers(args, out: list) -> None:
+    from roboreel.protocol.pool import _POOLS, discard_pool, peak_rss_mb
+
+    rows = []
+    for name, extra, n in (("state-only", (), args.rollouts),
+                           ("two cameras", ("+policy.model.cameras=[front,hand]",), args.cam_rollouts)):
+        common = ("policy=random", f"eval.rollouts={n}", f"task.max_episode_steps={args.cam_steps if extra else args.steps}", *extra)
+        t_serial, a = run_job(*common)
+        discard_pool(2)
+        t_cold, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        t_warm, b = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        assert [r.action_sha256 for r in sorted(a, key=lambda r: r.rollout)] == \
+               [r.action_sha256 for r in sorted(b, key=lambda r: r.rollout)]
+        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold))
+        rss = list(_POOLS[2].peak_rss_mb)
+    out += ["", "2. serial vs eval.executor=workers eval.workers=2 on pick_cube (rollouts / min; same actions checked)",
+            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"]
+    for name, n, s, w, c in rows:
+        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x   (target >= 1.8x warm)")
+    out += ["", "3. peak resident memory (MB)",
+            f"  parent {peak_rss_mb():.0f}; workers " + ", ".join(f"{m:.0f}" for m in rss) + "   (target <= 1024 a worker)"]
+    discard_pool(2)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=20)
     ap.add_argument("--steps", type=int, default=280)
+    ap.add_argument("--cam-rollouts", type=int, default=6)
+    ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    runner_t, bare_t = [], []
-    for k in range(args.repeats):
-        with tempfile.TemporaryDirectory() as tmp:
-            t_run, n_run, session = time_runner(args.rollouts, args.steps, tmp)
-            t_bare, n_bare = time_bare(session, args.rollouts)
-            assert n_run == n_bare, (n_run, n_bare)  # same episodes, same lengths
-            runner_t.append(t_run)
-            bare_t.append(t_bare)
-            if k == args.repeats - 1:
-                exact, plain = time_resets(session)
-            session.close()
-    t_run, t_bare = min(runner_t), min(bare_t)
-    print(f"pick_cube, state-only random policy, {args.rollouts} rollouts x {n_run // args.rollouts} steps (best of {args.repeats})")
-    print(f"{'':28s}{'runner':>10s}{'bare loop':>12s}{'ratio':>8s}")
-    print(f"{'wall time (s)':28s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}")
-    print(f"{'env steps / s':28s}{n_run / t_run:10.1f}{n_bare / t_bare:12.1f}")
-    print(f"{'per rollout (ms)':28s}{1e3 * t_run / args.rollouts:10.1f}{1e3 * t_bare / args.rollouts:12.1f}")
-    print(f"overhead ratio runner / bare: {t_run / t_bare:.3f} (target <= 1.05)")
-    print(f"exact-replay restore (reconfigure + set_state): {1e3 * exact:.1f} ms per rollout; "
-          f"plain reset(seed): {1e3 * plain:.1f} ms; extra cost {1e3 * (exact - plain):.1f} ms "
-          f"= {100 * (exact - plain) / (t_bare / args.rollouts):.1f}% of a bare rollout")
+    out = [f"# python scripts/bench_runner.py, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores"]
+    one, four = section_overhead(args)
+    out += one
+    section_workers(args, out)
+    out += four
+    out += ["", "5. restoring without the rebuild (reset + set state, no reconfigure): exact replay?"]
+    for task in ("pick_cube", "close_drawer", "bowl_in_plate"):
+        out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
+    text = "\n".join(out)
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
 
 
 if __name__ == "__main__":

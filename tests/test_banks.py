@@ -122,8 +122,7 @@ def test_restore_reproduces_the_recorded_state():
     env.close()
 
 
-@pytest.mark.parametrize("key", SHIPPED)
-def test_oracle_solves_a_sample_of_every_shipped_bank(key):
+def _solve_sample(key: str, which) -> None:
     from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
     from roboreel.tasks import make_env
 
@@ -131,11 +130,24 @@ def test_oracle_solves_a_sample_of_every_shipped_bank(key):
     bank = EvaluationBank(meta["task"], meta["distract"])
     env = make_env(meta["task"], distract=meta["distract"])
     planner = None
-    for index in np.linspace(0, len(bank) - 1, 3).astype(int):
+    for index in np.linspace(0, len(bank) - 1, 3).astype(int)[which]:
         restore(env, bank.entry(int(index)))
         planner = planner or PandaPlanner(env.unwrapped)
         assert run_solver(env, SOLVERS.get(meta["task"]), planner)["success"], f"{key} entry {index}"
     env.close()
+
+
+@pytest.mark.parametrize("key", SHIPPED)
+def test_oracle_solves_one_entry_of_every_shipped_bank(key):
+    """One entry a bank, first / middle / last in turn over the banks (the slow test solves all three)."""
+    k = SHIPPED.index(key) % 3
+    _solve_sample(key, slice(k, k + 1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", SHIPPED)
+def test_oracle_solves_a_sample_of_every_shipped_bank(key):
+    _solve_sample(key, slice(None))
 
 
 def test_bank_build_resumes_where_it_stopped(tmp_path):

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import importlib.util
-import json
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from roboreel.banks import EvaluationBank
+from roboreel.protocol.records import RolloutRecord
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "oracle_report.py"
 
@@ -48,7 +48,9 @@ def test_bank_replay_counts_only_records_on_the_current_bank(report, tmp_path):
     recs.append(dict(success=True, error=None, bank_entry=3, versions=dict(bank_sha256=sha)))  # before entry digests
     recs.append(dict(success=False, error=None, versions=dict(bank_sha256="an older bank")))
     recs.append(dict(success=False, error=None, bank_entry=4, versions=dict(bank_entry_sha256="another state")))
-    (folder / "run0.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    cell = dict(task="pick_cube", suite="ND", policy="oracle", run=0)
+    lines = [RolloutRecord(**cell, rollout=k, **{"bank_entry": -1, **r}).to_json() + "\n" for k, r in enumerate(recs)]
+    (folder / "run0.jsonl").write_text("".join(lines))
     got = report.bank_from_records("pick_cube", False, 4, tmp_path)
     assert got["bank_n"] == 4 and got["bank_success"] == 75.0
     assert report.bank_from_records("pick_cube", False, 5, tmp_path) is None

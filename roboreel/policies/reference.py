@@ -13,8 +13,10 @@ class RandomPolicy(SimplePolicy):
 
     observations = ()  # blind: no observation is assembled for it
 
-    def __init__(self, chunk: int = 1):
-        self.chunk = chunk
+    def __init__(self, chunk: int = 1, cameras=()):
+        # cameras: rendered but unread, so a benchmark can price a vision policy's simulation
+        self.chunk, self.cameras = chunk, tuple(cameras)
+        self.observations = ("images",) if self.cameras else ()
         self._rng = np.random.default_rng(0)
         self._low = self._high = None
 

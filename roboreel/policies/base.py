@@ -184,6 +184,8 @@ class PerEnvPolicy(Policy):
 
     def act(self, obs: dict, env_idx):
         chunks = [_chunk(self.copies[int(i)].act(_row(obs, b))) for b, i in enumerate(env_idx)]
+        if len(chunks) == 1:
+            return chunks[0][None]
         if len({c.shape for c in chunks}) == 1:
             return np.stack(chunks)
         return chunks

@@ -44,7 +44,11 @@ def peak_rss_mb() -> float:
 
 def _worker_main(k: int, inbox, outbox) -> None:
     """A worker's loop: ('job', cfg, template) rebuilds; ('rollout', spec) runs one; None ends."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")  # one core a worker: no oversubscription
+    # One core a worker. Lavapipe (software Vulkan) spreads one process's rendering over
+    # every core; N workers each doing so oversubscribe the CPU (measured on 2 cores: two
+    # cameras, 1.25x with its threads, more with one thread a worker).
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("LP_NUM_THREADS", "1")
     import torch
     from omegaconf import OmegaConf
 

@@ -104,6 +104,7 @@ class RolloutLoop:
         self.envs, self.policy, self.entry, self.episode = envs, policy, entry, episode
         self.stop_on_success, self.refill = stop_on_success, refill
         self.wants = tuple(policy.observations)
+        self._actions = np.zeros((envs.num_envs, ACTION_DIM), dtype=np.float32)
 
     def run(self, specs: Iterable[RolloutSpec]) -> Iterator[tuple[RolloutSpec, Outcome]]:
         """Yield (spec, outcome) for each planned rollout as it finishes."""
@@ -137,7 +138,7 @@ class RolloutLoop:
         need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
         if not need:
             return
-        prev = np.stack([slots[i].prev for i in need])
+        prev = np.stack([slots[i].prev for i in need]) if "proprio" in self.wants else None
         t0 = time.perf_counter()
         try:
             obs = self.envs.observe(need, self.wants, prev)
@@ -165,9 +166,9 @@ class RolloutLoop:
         active = [i for i, s in enumerate(slots) if s is not None]
         if not active:
             return
-        actions = np.stack([s.prev if s is not None else self.envs.qpos_action(i) for i, s in enumerate(slots)])
-        for i in active:
-            actions[i] = slots[i].queue.popleft()
+        actions = self._actions
+        for i, s in enumerate(slots):  # a masked sub-env holds its last action (the GPU steps it)
+            actions[i] = s.queue.popleft() if s is not None else actions[i]
         results = self.envs.step(actions, active)
         for i in active:
             slot, res = slots[i], results[i]
@@ -176,7 +177,7 @@ class RolloutLoop:
                 continue
             success, terminated, truncated = res
             slot.hasher.update(actions[i].tobytes())
-            slot.prev, slot.out.steps = actions[i], slot.out.steps + 1
+            slot.prev, slot.out.steps = actions[i].copy(), slot.out.steps + 1
             slot.out.success_once |= success
             if (terminated and self.stop_on_success) or truncated:
                 yield self._end(slots, i, None, None)

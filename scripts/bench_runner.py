@@ -135,10 +135,14 @@ def section_overhead(args) -> tuple[list, list]:
     freeze_gc_once()
     frozen = restore_ms(env, bank)
     runner_t, bare_t = [], []
-    for _ in range(args.repeats):
+    for k in range(args.repeats):
+        # Alternate which loop goes first: this machine's speed drifts by 10-20 % over minutes.
+        if k % 2:
+            t_bare, n_bare = bare_loop(env, bank, args.rollouts)
         with tempfile.TemporaryDirectory() as tmp:
             t_run, recs, build_s = runner_loop(cfg, args.rollouts, tmp)
-        t_bare, n_bare = bare_loop(env, bank, args.rollouts)
+        if not k % 2:
+            t_bare, n_bare = bare_loop(env, bank, args.rollouts)
         assert sum(r.steps for r in recs) == n_bare  # same episodes, same lengths
         runner_t.append(t_run)
         bare_t.append(t_bare)
@@ -186,9 +190,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=20)
     ap.add_argument("--steps", type=int, default=280)
-    ap.add_argument("--cam-rollouts", type=int, default=6)
+    ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=4)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     out = [f"# python scripts/bench_runner.py, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores"]

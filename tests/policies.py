@@ -140,3 +140,18 @@ class SlowPolicy(ZeroMotionPolicy):
 
         time.sleep(0.05)
         return super().act(obs)
+
+
+class PoseReader(ZeroMotionPolicy):
+    """Holds still; keeps what it was shown: the env-provided keypoints and object poses, and the episode."""
+
+    observations = ("proprio", "keypoints", "object_poses")
+
+    def reset(self, episode):
+        super().reset(episode)
+        self.episode, self.seen = episode, []
+
+    def act(self, obs):
+        self.seen.append({k: (v.shape if hasattr(v, "shape") else {n: a.shape for n, a in v.items()})
+                          for k, v in obs.items()})
+        return super().act(obs)

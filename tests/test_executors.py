@@ -11,7 +11,6 @@ import os
 import socket
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -257,3 +256,17 @@ def test_worker_builds_what_the_config_says(compose, tmp_path):
         assert rec.steps == 7 and rec.failure_reason == "timeout" and rec.num_envs == 1
     finally:
         worker.close()
+
+
+def test_env_provides_declared_observations_and_only_privileged_policies_get_the_env(two_envs):
+    from tests.policies import PoseReader
+
+    envs, bank, _ = two_envs
+    policy = PerEnvPolicy(PoseReader())
+    _loop(envs, policy, bank, dict.fromkeys(range(2)), [RolloutSpec(0, i, i, None) for i in range(2)])
+    for copy in policy.copies:
+        assert copy.episode.env is None  # not privileged: observations only
+        seen = copy.seen[0]
+        assert seen["proprio"] == (36,) and seen["keypoints"][1] == 3 and seen["keypoints"][0] >= 5
+        assert seen["object_poses"] == {"cube": (7,)}
+    assert "images" not in policy.copies[0].seen[0]

@@ -42,6 +42,16 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _next_message(inbox, parent: int):
+    """The parent's next message, or None once the parent is gone (a killed job leaves no orphans)."""
+    while True:
+        try:
+            return inbox.get(timeout=2.0)
+        except queue.Empty:
+            if os.getppid() != parent:
+                return None
+
+
 def _worker_main(k: int, inbox, outbox) -> None:
     """A worker's loop: ('job', cfg, template) rebuilds; ('rollout', spec) runs one; None ends."""
     # One core a worker. Lavapipe (software Vulkan) spreads one process's rendering over
@@ -56,8 +66,8 @@ def _worker_main(k: int, inbox, outbox) -> None:
     from roboreel.protocol.worker import RolloutWorker
 
     torch.set_num_threads(1)
-    worker = None
-    while (msg := inbox.get()) is not None:
+    worker, parent = None, os.getppid()
+    while (msg := _next_message(inbox, parent)) is not None:
         kind, *args = msg
         try:
             if kind == "job":

@@ -193,16 +193,20 @@ def main() -> None:
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4)
+    ap.add_argument("--sections", default="overhead,workers,rebuild", help="comma list of overhead, workers, rebuild")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    out = [f"# python scripts/bench_runner.py, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores"]
-    one, four = section_overhead(args)
+    todo = set(args.sections.split(","))
+    out = [f"# python scripts/bench_runner.py --sections {args.sections}, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores"]
+    one, four = section_overhead(args) if "overhead" in todo else ([], [])
     out += one
-    section_workers(args, out)
+    if "workers" in todo:
+        section_workers(args, out)
     out += four
-    out += ["", "5. restoring without the rebuild (reset + set state, no reconfigure): exact replay?"]
-    for task in ("pick_cube", "close_drawer", "bowl_in_plate"):
-        out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
+    if "rebuild" in todo:
+        out += ["", "5. restoring without the rebuild (reset + set state, no reconfigure): exact replay?"]
+        for task in ("pick_cube", "close_drawer", "bowl_in_plate"):
+            out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
     text = "\n".join(out)
     print(text)
     if args.out:

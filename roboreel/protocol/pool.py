@@ -38,7 +38,17 @@ class WorkerFailed(RuntimeError):
 
 
 def peak_rss_mb() -> float:
-    """This process's peak resident memory (MB)."""
+    """This process's peak resident memory (MB).
+
+    VmHWM, not getrusage: Linux carries ru_maxrss across fork and exec, so a spawned
+    worker would report at least its parent's peak.
+    """
+    try:
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 

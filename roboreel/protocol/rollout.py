@@ -28,7 +28,7 @@ from roboreel.protocol.cell import RolloutSpec
 
 @dataclass
 class Outcome:
-    """What happened in one episode (the record's simulator-side fields)."""
+    """What happened in one episode: exactly the outcome fields of `RolloutRecord`, which takes them whole."""
 
     success: bool = False
     success_once: bool = False
@@ -55,7 +55,6 @@ class _Slot:
     hasher: object = field(default_factory=hashlib.sha256)
     calls: int = 0
     latency: float = 0.0
-    ended: bool = False
 
 
 def error_text(exc: BaseException) -> str:

@@ -8,6 +8,7 @@ executor never changes a record (tested).
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import importlib.metadata
 import logging
@@ -105,6 +106,7 @@ class RolloutWorker:
         self.envs = envs(cfg, tuple(self.policy.cameras))
         self.spec = self.envs.spec(self.task, horizon(cfg))
         self.policy.setup(self.spec)
+        self.action_space = self.spec.action_space()
         self.versions = self._versions()
         self._stand_in: dict[int, bool | None] = {}
 
@@ -129,7 +131,7 @@ class RolloutWorker:
         demo = self.demos.open(spec.demo_id) if self.watch else None
         self._stand_in[spec.rollout] = None if demo is None else bool(demo.stand_in)
         return Episode(task=self.task, description=self.cfg.task.description, demo=demo,
-                       action_space=self.spec.action_space(), seed=entry.seed,
+                       action_space=self.action_space, seed=entry.seed,
                        env=self.envs.unwrapped(i) if self.policy.privileged else None,
                        info=dict(suite=self.label, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry))
 
@@ -141,11 +143,7 @@ class RolloutWorker:
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,
                 demo_id=spec.demo_id, demo_stand_in=self._stand_in.pop(spec.rollout, None),
-                success=out.success, success_once=out.success_once, steps=out.steps, seconds=out.seconds,
-                failure_reason=out.failure_reason, error=out.error, progress=out.progress,
-                policy_info=out.policy_info, latency_ms=out.latency_ms, action_sha256=out.action_sha256,
-                final_state_sha256=out.final_state_sha256, sim_backend=self.envs.sim_backend,
-                num_envs=self.envs.num_envs,
+                **dataclasses.asdict(out), sim_backend=self.envs.sim_backend, num_envs=self.envs.num_envs,
                 versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
 
     def close(self) -> None:

@@ -26,7 +26,8 @@ class AggregateTables(Callback):
         if not results_dir.exists():
             print(f"[roboreel] no results under {results_dir}: nothing to aggregate")
             return
-        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=sweep_labels(config.suite))
+        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=sweep_labels(config),
+                                   expected_rollouts=int(config.eval.rollouts))
         for name, frame in tables.items():
             print(f"\n[roboreel] {name} table -> {results_dir / name}/table.{{csv,tex}}")
             print(format_table_text(frame))

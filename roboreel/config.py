@@ -21,6 +21,7 @@ class TaskConfig:
     description: str = "???"
     max_episode_steps: int | None = None  # null: the horizon the task registers (stated once, there)
     paper_oracle_steps: int | None = None
+    criterion: str = "paper"  # paper | strict (roboreel.tasks.criteria): one declared per run
     tags: list[str] = field(default_factory=list)
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     assets: dict[str, Any] = field(default_factory=dict)
@@ -56,6 +57,7 @@ class EvalConfig:
     stop_on_success: bool = True
     progress_bar: bool = True
     executor: str = "serial"
+    demo: str = "paired"  # paired | shuffled (another task's video) | blank (a black video): the ablations
     workers: Any = "auto"  # a count >= 1, or auto (the free cores); only for executor=workers
 
 

@@ -1,4 +1,4 @@
-"""A job's identity, in one place: suite label, config hash, results root, horizon.
+"""A job's identity, in one place: run label, config hash, results root, horizon.
 
 The session, the executors, the callbacks and the scripts import these names from here,
 so the runner (a thin `run(cfg)`) and the session never import each other.
@@ -52,6 +52,10 @@ def config_hash(cfg: DictConfig) -> str:
         c["task"]["max_episode_steps"] = horizon(cfg)
     if executor in GPU_EXECUTORS:
         c["sim_backend"] = sim_backend(executor)
+    if OmegaConf.select(cfg, "task.criterion", default="paper") == "strict":
+        from roboreel.tasks.criteria import STRICT_VERSION
+
+        c["strict_version"] = STRICT_VERSION  # its thresholds are code, not config
     return hashlib.sha256(json.dumps(c, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -74,6 +78,24 @@ def horizon(cfg: DictConfig) -> int:
     return int(TASKS.get(cfg.task.id).MAX_EPISODE_STEPS)
 
 
+DEMO_MODES = ("paired", "shuffled", "blank")
+# Words a label may carry after its suite (and PD's setting): how the run was judged and
+# what video it showed. `ND-strict-shuffled` is its own table, never averaged with ND.
+LABEL_MODIFIERS = ("strict", "shuffled", "blank")
+
+
+def label_suffix(cfg: DictConfig) -> str:
+    """`-strict` for the strict criterion, `-shuffled` / `-blank` for a demo ablation, else ''."""
+    criterion = OmegaConf.select(cfg, "task.criterion", default="paper")
+    demo = OmegaConf.select(cfg, "eval.demo", default="paired")
+    return ("-strict" if criterion == "strict" else "") + ("" if demo == "paired" else f"-{demo}")
+
+
+def run_label(cfg: DictConfig) -> str:
+    """The label folder a run writes under: the suite label and its modifiers (`ND-strict`)."""
+    return suite_label(cfg.suite) + label_suffix(cfg)
+
+
 def suite_label(suite: DictConfig) -> str:
     """ND, WD, ED, or PD-clean / PD-distract for a suite with settings."""
     return f"{suite.name}-{suite.setting}" if suite.get("setting") else suite.name
@@ -86,11 +108,12 @@ def suite_distract(suite: DictConfig) -> bool:
     return bool(suite.distract)
 
 
-def sweep_labels(suite: DictConfig) -> list[str]:
-    """Every suite label a multirun over this suite can write (both settings for PD)."""
+def sweep_labels(cfg: DictConfig) -> list[str]:
+    """Every label a multirun of this config can write (both settings for PD)."""
+    suite, suffix = cfg.suite, label_suffix(cfg)
     if suite.get("settings"):
-        return [f"{suite.name}-{s}" for s in suite.settings]
-    return [suite.name]
+        return [f"{suite.name}-{s}{suffix}" for s in suite.settings]
+    return [suite.name + suffix]
 
 
 def results_root(cfg: DictConfig) -> Path:

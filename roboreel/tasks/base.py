@@ -2,8 +2,9 @@
 
 A task subclasses `RoboReelEnv`, registers itself with `register_task`, and implements
 `_load_task_objects` (build its actors), `_initialize_task` (place them), `evaluate`
-(success and partial progress, from simulator state) and `_task_footprints` (xy discs
-of its objects, for the distractor spawner). Everything else is here.
+(the paper's success and partial progress, from simulator state), `strict_conditions`
+(what `task.criterion=strict` adds, see `roboreel.tasks.criteria`) and `_task_footprints`
+(xy discs of its objects, for the distractor spawner). Everything else is here.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from mani_skill.utils.scene_builder.table import TableSceneBuilder
 from mani_skill.utils.structs.types import SimConfig
 
 from roboreel.registry import Registry
+from roboreel.tasks import criteria
 from roboreel.tasks import robot as _robot  # noqa: F401  (registers the roboreel Panda agents)
 from roboreel.tasks.cameras import camera_specs, look_at_matrix
 from roboreel.tasks.distractors import DistractorMixin
@@ -69,6 +71,9 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         distractor_names: force the distractor identities (for replay).
         robot_init_qpos_noise: std of the Gaussian noise on the rest pose (rad).
         assets: per-object builder overrides ({object: callable(scene, name) -> BuiltAsset}).
+        criterion: `paper` or `strict`: which reading `info["success"]` (and so the
+            episode's end and its record) follows; both are reported every step.
+        arm_rest_speed: strict: no success while an arm joint turns faster (rad/s).
     """
 
     SUPPORTED_ROBOTS = ["roboreel_panda", "roboreel_panda_lowpoly"]
@@ -81,7 +86,11 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
     def __init__(self, *args, robot_uids="roboreel_panda_lowpoly", cameras=("front",),
                  camera_width=224, camera_height=224, camera_overrides=None, distract=False,
                  distractor_names=None, robot_init_qpos_noise=0.02, assets=None,
-                 distractor_clearance=0.25, **kwargs):
+                 distractor_clearance=0.25, criterion="paper", arm_rest_speed=criteria.ARM_REST_SPEED,
+                 **kwargs):
+        self.criterion = criteria.check_criterion(criterion)
+        self.arm_rest_speed = float(arm_rest_speed)
+        self.start_poses: dict | None = None
         self.camera_names = list(cameras)
         self.camera_size = (int(camera_width), int(camera_height))
         self.cameras = camera_specs(camera_overrides)
@@ -98,7 +107,13 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
 
     def reset(self, seed=None, options=None):
         if self._constructed:
-            return super().reset(seed=seed, options=options)
+            self.start_poses = None
+            obs, info = super().reset(seed=seed, options=options)
+            # After the state is set (seeded, or restored by `reset_to_env_states`, which
+            # skips `_initialize_task`), so a bank entry starts exactly like its seed.
+            self._on_episode_start()
+            info.update(self.get_info())
+            return obs, info
         # ManiSkill's own reset inside __init__ uses a fixed seed only to build the scene:
         # any valid layout will do, so a seed without one must not make the env unbuildable.
         for attempt in range(100):
@@ -181,6 +196,31 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
 
     def evaluate(self) -> dict:
         raise NotImplementedError
+
+    def strict_conditions(self, info: dict) -> torch.Tensor:
+        """What strict adds to the paper's success (batched bool), from `info` and the state."""
+        return torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+
+    def _on_episode_start(self) -> None:
+        """Snapshot what an episode is measured against (each object's start pose)."""
+        self.start_poses = {k: getattr(b.entity, "root", b.entity).pose.raw_pose.clone()
+                            for k, b in self.task_objects.items()}
+
+    def shift(self, key: str) -> torch.Tensor:
+        """How far (xy, m) task object `key` has moved since the episode started, batched."""
+        entity = getattr(self.task_objects[key].entity, "root", self.task_objects[key].entity)
+        now = entity.pose.p[:, :2]
+        start = self.start_poses[key][:, :2] if self.start_poses else now
+        return torch.linalg.norm(now - start, dim=1)
+
+    def get_info(self) -> dict:
+        info = super().get_info()
+        paper = info["success"].bool()
+        arm = criteria.arm_speed(self.agent)
+        strict = paper & (arm <= self.arm_rest_speed) & self.strict_conditions(info)
+        info.update(success_paper=paper, success_strict=strict, arm_speed=arm)
+        info["success"] = strict if self.criterion == "strict" else paper
+        return info
 
     # ------------------------------------------------------------------ ManiSkill plumbing
     def _get_obs_extra(self, info: dict):

@@ -22,6 +22,10 @@ grey plate. Language: "Pick up the bowl and place it on the plate."
   it moves slower than `rest_speed` (5 cm/s). The paper says "on top of"; without these a
   bowl held at the right height, or one released and still falling, would count.
 
+**Strict (`task.criterion=strict`):** the bowl sits upright (within 15 degrees) and at rest
+(under 5 cm/s and 0.5 rad/s), the plate lies flat (within 10 degrees) within 5 cm of where
+it started, and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `bowl_xy_dist` (xy distance bowl-plate centres, m),
 `bowl_height` (bowl bottom above the plate's bottom, m), `bowl_over_plate`,
 `bowl_on_plate` (the two geometric conditions), `bowl_speed` (m/s), `grasped` (the
@@ -34,6 +38,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task
 
 
@@ -117,3 +122,7 @@ class BowlInPlateEnv(RoboReelEnv):
             success = success & ~grasped
         return dict(success=success, bowl_xy_dist=dist, bowl_height=height, bowl_over_plate=over,
                     bowl_on_plate=on, bowl_speed=speed, grasped=grasped)
+
+    def strict_conditions(self, info: dict):
+        return (criteria.upright(self.bowl, 15.0) & criteria.at_rest(self.bowl) & criteria.upright(self.plate)
+                & (self.shift("plate") <= criteria.IN_PLACE_SHIFT))

@@ -23,6 +23,11 @@ out. The Panda pushes the drawer back in. Language: "Close the bottom drawer."
   returns, so an episode restored from a bank entry (`reset_to_env_states`, which skips
   `_initialize_task`) measures against the same value as the seeded reset it came from.
 
+**Strict (`task.criterion=strict`):** the drawer is closed to within `closed_within` (2 cm)
+of its stop and at rest (under `drawer_rest_speed`, 2 cm/s), and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s). Measured: the
+random policy meets the paper's "half of its opening" on 72 % of the ND bank by swiping
+the drawer.
+
 **Progress reported:** `drawer_opening` (current opening, m), `drawer_initial_opening`
 (opening at reset, m), `drawer_closed_frac` (fraction of the initial opening pushed in).
 """
@@ -51,7 +56,8 @@ class DrawerCabinetMixin:
     """The cabinet shared by the drawer tasks: placing it, and measuring its task drawer.
 
     The host env sets `cabinet`, `cabinet_spec`, `cabinet_xy`, `cabinet_xy_jitter`,
-    `cabinet_yaw_deg`, `cabinet_yaw_jitter_deg` and `open_frac_range`.
+    `cabinet_yaw_deg`, `cabinet_yaw_jitter_deg`, `open_frac_range`, and for the strict
+    criterion `closed_within` and `drawer_rest_speed`.
     """
 
     def _load_cabinet(self) -> None:
@@ -77,12 +83,10 @@ class DrawerCabinetMixin:
         self.cabinet.set_qvel(torch.zeros_like(qpos))
         self.initial_opening = self.drawer_opening().clone()
 
-    def reset(self, *args, **kwargs):
-        """Reset, then snapshot the drawer's opening (also after `reset_to_env_states`)."""
-        obs, info = super().reset(*args, **kwargs)
+    def _on_episode_start(self) -> None:
+        """Snapshot the drawer's opening when reset returns (also after `reset_to_env_states`)."""
+        super()._on_episode_start()
         self.initial_opening = self.drawer_opening().clone()
-        info.update(self.evaluate())
-        return obs, info
 
     def drawer_opening(self) -> torch.Tensor:
         """The task drawer's current opening (joint position, m), batched."""
@@ -92,6 +96,12 @@ class DrawerCabinetMixin:
         """Fraction of the reset opening that has been pushed in (1 = fully closed)."""
         start = self.initial_opening.clamp(min=1e-6)
         return (self.initial_opening - self.drawer_opening()) / start
+
+    def drawer_shut(self) -> torch.Tensor:
+        """Strict: the task drawer within `closed_within` of its stop and at rest (batched)."""
+        lo = float(self.drawer_joint.limits[0][0])
+        speed = self.cabinet.get_qvel()[:, self._drawer_q_index].abs()
+        return (self.drawer_opening() - lo <= self.closed_within) & (speed <= self.drawer_rest_speed)
 
     def cabinet_footprint(self) -> tuple[np.ndarray, float]:
         """The xy disc covering the cabinet and its pulled-out drawer, from the live state."""
@@ -110,8 +120,9 @@ class CloseDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
 
     def __init__(self, *args, close_fraction=0.5, open_frac_range=(0.55, 0.9),
                  cabinet_xy=(0.05, 0.3), cabinet_xy_jitter=0.02, cabinet_yaw_deg=60.0,
-                 cabinet_yaw_jitter_deg=8.0, **kwargs):
+                 cabinet_yaw_jitter_deg=8.0, closed_within=0.02, drawer_rest_speed=0.02, **kwargs):
         self.close_fraction = close_fraction
+        self.closed_within, self.drawer_rest_speed = closed_within, drawer_rest_speed
         self.open_frac_range = tuple(open_frac_range)
         self.cabinet_xy, self.cabinet_xy_jitter = tuple(cabinet_xy), cabinet_xy_jitter
         self.cabinet_yaw_deg, self.cabinet_yaw_jitter_deg = cabinet_yaw_deg, cabinet_yaw_jitter_deg
@@ -131,3 +142,6 @@ class CloseDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
         return dict(success=closed >= self.close_fraction, drawer_closed_frac=closed,
                     drawer_opening=self.drawer_opening(),
                     drawer_initial_opening=self.initial_opening.clone())
+
+    def strict_conditions(self, info: dict):
+        return self.drawer_shut()

@@ -30,6 +30,10 @@ rim, the random policy scored 100% in its first WD run by flinging both toys int
 for a frame; with the rest condition but no basket condition still 60-65%, by knocking
 the basket over or off the table.
 
+**Strict (`task.criterion=strict`):** each toy at rest (also under 0.5 rad/s), the basket
+upright within 10 degrees and within 5 cm of where it started (tighter than the 20 degrees
+and 10 cm above), and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `panda_toy_out`, `elephant_toy_out` (each toy outside the rim,
 resting or not), `toys_out` (how many of those, 0-2), `toys_resting` (how many rest),
 `held` (the gripper holds a toy), `basket_in_place` (upright and not moved away).
@@ -41,6 +45,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task, xy
 from roboreel.tasks.stack_cups import yaw_quat
 from roboreel.tasks.toys_in_basket import held_any, load_basket_and_toys
@@ -55,7 +60,6 @@ class EmptyBasketEnv(RoboReelEnv):
                  wall_margin=0.004, drop=0.003, **kwargs):
         self.xy_margin, self.rest_speed, self.require_release = xy_margin, rest_speed, require_release
         self.basket_max_tilt_deg, self.basket_max_shift = basket_max_tilt_deg, basket_max_shift
-        self.basket_start_xy = None
         self.spawn_x, self.spawn_y = tuple(spawn_x), tuple(spawn_y)
         self.toy_gap, self.wall_margin, self.drop = toy_gap, wall_margin, drop
         super().__init__(*args, **kwargs)
@@ -85,21 +89,13 @@ class EmptyBasketEnv(RoboReelEnv):
         # The toys lie inside the basket: the basket's disc covers all three objects.
         return [(xy(self.basket), self.basket_obj.spec.footprint_radius)]
 
-    def reset(self, *args, **kwargs):
-        """Reset, then snapshot the basket's xy (also after `reset_to_env_states`)."""
-        self.basket_start_xy = None
-        obs, info = super().reset(*args, **kwargs)
-        self.basket_start_xy = self.basket.pose.p[:, :2].clone()
-        info.update(self.evaluate())
-        return obs, info
-
     def basket_in_place(self) -> torch.Tensor:
         """Upright within the tilt limit and not shifted beyond the limit since reset (batched)."""
         w, x, y, _ = self.basket.pose.q.unbind(dim=1)
         up_z = 1.0 - 2.0 * (x * x + y * y)  # z of the basket's own up axis, in the world
         upright = up_z >= float(np.cos(np.deg2rad(self.basket_max_tilt_deg)))
-        start = self.basket_start_xy if self.basket_start_xy is not None else self.basket.pose.p[:, :2]
-        return upright & (torch.linalg.norm(self.basket.pose.p[:, :2] - start, dim=1) <= self.basket_max_shift)
+        # The start is snapshot when reset returns (also after `reset_to_env_states`).
+        return upright & (self.shift("basket") <= self.basket_max_shift)
 
     def evaluate(self) -> dict:
         out = {k: self._outside_rim(t) for k, t in self.toys.items()}
@@ -118,3 +114,8 @@ class EmptyBasketEnv(RoboReelEnv):
     def _outside_rim(self, toy) -> torch.Tensor:
         centre, p = self.basket.pose.p[:, :2], toy.entity.pose.p[:, :2]
         return torch.linalg.norm(p - centre, dim=1) > self.basket_obj.spec.extra["inner_radius"] + self.xy_margin
+
+    def strict_conditions(self, info: dict):
+        toys = [t.entity for t in self.toys.values()]
+        return (criteria.at_rest(toys[0]) & criteria.at_rest(toys[1]) & criteria.upright(self.basket)
+                & (self.shift("basket") <= criteria.IN_PLACE_SHIFT))

@@ -28,7 +28,7 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
              camera_height: int = 224, distract: bool = False, robot_visuals: str = "auto",
              max_episode_steps: int | None = None, env_kwargs: dict | None = None,
              assets: dict | None = None, obs_mode: str | None = None, num_envs: int = 1,
-             sim_backend: str = "physx_cpu") -> gym.Env:
+             sim_backend: str = "physx_cpu", criterion: str = "paper") -> gym.Env:
     """Create the ManiSkill env of a RoboReel task.
 
     Args:
@@ -43,6 +43,7 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         obs_mode: ManiSkill observation mode; defaults to "rgb" with cameras, else "none".
         num_envs: parallel sub-envs (more than one only on the GPU simulation).
         sim_backend: "physx_cpu" or "physx_cuda" (the gpu executor).
+        criterion: "paper" or "strict" (`roboreel.tasks.criteria`): what `info["success"]` reads.
     """
     cls = TASKS.get(task)
     kwargs = dict(env_kwargs or {})
@@ -61,5 +62,6 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         render_mode=None,
         num_envs=num_envs,
         sim_backend=sim_backend,
+        criterion=criterion,
         **kwargs,
     )

@@ -23,6 +23,10 @@ on the pot and place it on the table."
   it moves slower than `rest_speed` (5 cm/s). The paper says the lid "is on the table";
   without these a lid held low beside the pot would count.
 
+**Strict (`task.criterion=strict`):** the lid lies knob up (within 20 degrees) and at rest
+(under 5 cm/s and 0.5 rad/s), the pot stands upright (within 10 degrees) within 5 cm of
+where it started, and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `lid_xy_dist` (xy distance lid-pot axes, m), `lid_z` (world z of
 the lid's centre, m), `lid_off_pot`, `lid_low` (the two geometric conditions),
 `lid_lifted` (the lid's bottom above the pot's rim: it left its seat), `lid_speed` (m/s),
@@ -35,6 +39,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task, xy
 
 
@@ -107,3 +112,7 @@ class OpenLidEnv(RoboReelEnv):
             success = success & ~grasped
         return dict(success=success, lid_xy_dist=dist, lid_z=lid_p[:, 2], lid_off_pot=off, lid_low=low,
                     lid_lifted=lifted, lid_speed=speed, grasped=grasped)
+
+    def strict_conditions(self, info: dict):
+        return (criteria.upright(self.lid, 20.0) & criteria.at_rest(self.lid) & criteria.upright(self.pot)
+                & (self.shift("pot") <= criteria.IN_PLACE_SHIFT))

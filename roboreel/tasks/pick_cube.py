@@ -16,6 +16,12 @@ Language: "Lift the cube above the table."
   for one frame (measured: 5% of random rollouts on the bank), which no reader would call
   lifting.
 
+**Strict (`task.criterion=strict`):** the paper's conditions with the arm no longer moving
+fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s): a cube carried past 3 cm on
+the way up, or swung while grasped, is not yet lifted. The cube itself is not asked to be
+still: held by the oracle's resting arm it still creeps in the fingers (measured 2-3 cm/s
+and about 1 rad/s on bank entries 0-2).
+
 **Progress reported:** `lift` (height of the cube's bottom above the table, m),
 `grasped` (the gripper holds the cube).
 """
@@ -41,3 +47,4 @@ class PickCubeEnv(CubeOnTableEnv):
         if self.require_grasp:
             success = success & grasped
         return dict(success=success, lift=lift, grasped=grasped)
+

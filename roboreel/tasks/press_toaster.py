@@ -21,11 +21,17 @@ lever all the way down. Language: "Press the toaster down to the bottom."
   range (its joint limits). The spring pushes the lever back up when released, so the
   press must be held when success is checked.
 
+**Strict (`task.criterion=strict`):** the lever has been held at or below `press_fraction`
+of its travel for `hold_seconds` (0.5 s, 15 control steps in a row), and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s): a lever
+knocked down for a frame by a swinging arm springs back up.
+
 **Progress reported:** `lever_pressed_frac` (fraction of the range travelled down),
 `lever_travel` (travel down, m).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
@@ -45,8 +51,10 @@ class PressToasterEnv(RoboReelEnv):
     """Press the toaster's spring-loaded lever down by 80 % of its travel."""
 
     def __init__(self, *args, press_fraction=0.8, spawn_x=(-0.06, 0.1), spawn_y=(0.16, 0.3),
-                 toaster_yaw_deg=90.0, toaster_yaw_jitter_deg=20.0, gripper_keep_out=0.07, **kwargs):
+                 toaster_yaw_deg=90.0, toaster_yaw_jitter_deg=20.0, gripper_keep_out=0.07, hold_seconds=0.5,
+                 **kwargs):
         self.press_fraction, self.gripper_keep_out = press_fraction, gripper_keep_out
+        self.hold_seconds, self.held_steps = hold_seconds, None
         self.spawn_x, self.spawn_y = tuple(spawn_x), tuple(spawn_y)
         self.toaster_yaw_deg, self.toaster_yaw_jitter_deg = toaster_yaw_deg, toaster_yaw_jitter_deg
         super().__init__(*args, **kwargs)
@@ -106,3 +114,21 @@ class PressToasterEnv(RoboReelEnv):
         lo, hi = self.lever_joint.limits[0]
         return dict(success=frac >= self.press_fraction, lever_pressed_frac=frac,
                     lever_travel=frac * (hi - lo))
+
+    def strict_conditions(self, info: dict):
+        if self.held_steps is None:  # the reset inside __init__, before any episode
+            return torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        return self.held_steps >= self.hold_steps
+
+    @property
+    def hold_steps(self) -> int:
+        return int(math.ceil(self.hold_seconds * self.control_freq - 1e-9))
+
+    def _on_episode_start(self) -> None:
+        super()._on_episode_start()
+        self.held_steps = torch.zeros(self.num_envs, dtype=torch.int32, device=self.device)
+
+    def _after_control_step(self) -> None:
+        super()._after_control_step()
+        pressed = self.lever_pressed_frac() >= self.press_fraction
+        self.held_steps = torch.where(pressed, self.held_steps + 1, torch.zeros_like(self.held_steps))

@@ -29,6 +29,9 @@ way the paper's real cups stack.
 - and no cup is held by the gripper (`require_release`, on by default): the paper judges
   final positions, and a cup held in place is not yet stacked.
 
+**Strict (`task.criterion=strict`):** every cup at rest (under 5 cm/s and 0.5 rad/s), the
+bottom (dark-blue) cup upright within 10 degrees, and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `red_on_dark_blue`, `light_blue_on_red` (each pair nested as above),
 `xy_error` (largest xy distance of the upper cups from the dark-blue cup, m), `held` (the
 gripper holds a cup).
@@ -40,6 +43,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task
 
 CUPS = ("dark_blue_cup", "red_cup", "light_blue_cup")  # bottom to top
@@ -129,3 +133,8 @@ class StackCupsEnv(RoboReelEnv):
         xy_error = torch.maximum(self._xy_error(base, red), self._xy_error(base, light))
         return dict(success=success, red_on_dark_blue=red_ok, light_blue_on_red=light_ok,
                     xy_error=xy_error, held=held)
+
+    def strict_conditions(self, info: dict):
+        cups = (self.dark_blue_cup, self.red_cup, self.light_blue_cup)
+        resting = criteria.at_rest(cups[0]) & criteria.at_rest(cups[1]) & criteria.at_rest(cups[2])
+        return resting & criteria.upright(self.dark_blue_cup)

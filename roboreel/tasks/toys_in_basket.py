@@ -24,6 +24,9 @@ toys and place them in the basket in any order."
 - and, with `require_release` (on by default), the gripper holds neither toy: the paper
   judges final positions, and a toy held inside the basket has not been put there.
 
+**Strict (`task.criterion=strict`):** both toys at rest (under 5 cm/s and 0.5 rad/s), the
+basket upright within 10 degrees and within 5 cm of where it started, and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `panda_toy_in_basket`, `elephant_toy_in_basket` (each toy's test
 above), `toys_in_basket` (how many, 0-2), `held` (the gripper holds a toy).
 """
@@ -34,6 +37,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task
 from roboreel.tasks.stack_cups import sample_separated_xy, yaw_quat
 
@@ -125,3 +129,8 @@ class ToysInBasketEnv(RoboReelEnv):
         count = inside["panda_toy"].int() + inside["elephant_toy"].int()
         return dict(success=success, panda_toy_in_basket=inside["panda_toy"],
                     elephant_toy_in_basket=inside["elephant_toy"], toys_in_basket=count, held=held)
+
+    def strict_conditions(self, info: dict):
+        toys = [t.entity for t in self.toys.values()]
+        return (criteria.at_rest(toys[0]) & criteria.at_rest(toys[1]) & criteria.upright(self.basket)
+                & (self.shift("basket") <= criteria.IN_PLACE_SHIFT))

@@ -24,6 +24,10 @@ Language: "Pick up the panda toy and place it in the drawer, then close the draw
 - the drawer is pushed in by at least `close_fraction` (half) of its opening at reset
   (snapshot when `reset` returns, so restored bank entries measure the same).
 
+**Strict (`task.criterion=strict`):** the toy rests in the drawer (under 5 cm/s and 0.5
+rad/s), and the drawer is closed to within `closed_within` (2 cm) of its stop and at rest
+(under 2 cm/s), and the arm no longer moving fast (every joint under `criteria.ARM_REST_SPEED`, 0.3 rad/s).
+
 **Progress reported:** `toy_in_drawer` (the xy and z conditions), `toy_z` (m),
 `drawer_closed_frac`, `drawer_opening`, `drawer_initial_opening`.
 """
@@ -34,6 +38,7 @@ import numpy as np
 import sapien
 import torch
 
+from roboreel.tasks import criteria
 from roboreel.tasks.base import RoboReelEnv, register_task
 from roboreel.tasks.close_drawer import DrawerCabinetMixin, yaw_pose
 
@@ -51,8 +56,9 @@ class ToysInDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
     def __init__(self, *args, close_fraction=0.5, inside_margin=0.0, open_frac_range=(0.8, 0.95),
                  cabinet_xy=(0.05, 0.3), cabinet_xy_jitter=0.02, cabinet_yaw_deg=60.0,
                  cabinet_yaw_jitter_deg=8.0, toy_spawn_x=(-0.15, 0.12), toy_spawn_y=(-0.25, -0.08),
-                 **kwargs):
+                 closed_within=0.02, drawer_rest_speed=0.02, **kwargs):
         self.close_fraction, self.inside_margin = close_fraction, inside_margin
+        self.closed_within, self.drawer_rest_speed = closed_within, drawer_rest_speed
         self.open_frac_range = tuple(open_frac_range)
         self.cabinet_xy, self.cabinet_xy_jitter = tuple(cabinet_xy), cabinet_xy_jitter
         self.cabinet_yaw_deg, self.cabinet_yaw_jitter_deg = cabinet_yaw_deg, cabinet_yaw_jitter_deg
@@ -104,3 +110,6 @@ class ToysInDrawerEnv(DrawerCabinetMixin, RoboReelEnv):
         return dict(success=in_drawer & (closed >= self.close_fraction), toy_in_drawer=in_drawer,
                     toy_z=toy_z, drawer_closed_frac=closed, drawer_opening=self.drawer_opening(),
                     drawer_initial_opening=self.initial_opening.clone())
+
+    def strict_conditions(self, info: dict):
+        return criteria.at_rest(self.toy) & self.drawer_shut()

@@ -4,5 +4,6 @@ runs: 3                # the protocol's run count: incomplete cells are flagged 
 rollouts: 20           # rollouts per run; rollout i of run k starts from bank entry 20k + i
 stop_on_success: true  # end an episode at its first success (success == final success)
 progress_bar: true
+demo: paired           # paired | shuffled (another task's video, same id) | blank (black, same length)
 executor: serial       # serial (the reference) | workers (eval.workers processes) | gpu (ManiSkill GPU sim)
 workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record

@@ -150,19 +150,27 @@ def bank_distractor_version(meta: dict) -> int:
     return int(meta.get("distractor_version", 1))
 
 
-def entry_index(run: int, rollout: int, rollouts: int = PAPER_ROLLOUTS, runs: int = 3) -> int:
-    """The bank entry of rollout `rollout` of run `run` (SPEC section 4).
+def entry_index(run: int, rollout: int, rollouts: int = PAPER_ROLLOUTS, runs: int = 3,
+                bank_size: int | None = None) -> int:
+    """The bank entry of rollout `rollout` of run `run` (SPEC section 4), owned by that pair alone.
 
-    The first 20 rollouts of run k use entries 20k .. 20k+19, so a short run is a prefix
-    of the full one and runs 0-2 use the paper's entries 0-59. Rollouts beyond 20 (only
-    for runs below `runs`) come after the protocol's entries, from 20 * runs on, in order.
+    The first 20 rollouts of run k use entries 20k .. 20k+19 from the bottom of the bank,
+    so a short run is a prefix of the full one and runs 0-2 use the paper's entries 0-59
+    (run 3 takes 60-79). Rollouts beyond 20 take entries from the top downward (run 0's
+    21st is entry size-1, then size-2, ...; run k's follow run k-1's). Where the two
+    regions would meet it is a clear error naming the bank size needed.
     """
     if rollout < PAPER_ROLLOUTS:
         return run * PAPER_ROLLOUTS + rollout
-    if run >= runs:
-        raise BankError(f"rollouts beyond {PAPER_ROLLOUTS} are only defined for runs below eval.runs={runs}")
-    extra = rollouts - PAPER_ROLLOUTS
-    return runs * PAPER_ROLLOUTS + run * extra + (rollout - PAPER_ROLLOUTS)
+    if bank_size is None:
+        raise BankError("rollouts beyond 20 take entries from the top of the bank: its size is needed")
+    extra, n_runs = rollouts - PAPER_ROLLOUTS, max(runs, run + 1)
+    needed = n_runs * (PAPER_ROLLOUTS + extra)
+    if needed > bank_size:
+        raise BankError(f"{n_runs} runs of {rollouts} rollouts need a bank of at least {needed} entries "
+                        f"(20 per run from the bottom, {extra} per run from the top); this one holds {bank_size}. "
+                        "Grow it with python -m roboreel.banks build, or run fewer rollouts")
+    return bank_size - 1 - (run * extra + rollout - PAPER_ROLLOUTS)
 
 
 def restore(env, entry: BankEntry):

@@ -245,6 +245,40 @@ def decode_frames(path: Path, wanted: set[int], size: tuple[int, int]) -> dict[i
     return out
 
 
+class BlankDemo:
+    """The `eval.demo=blank` ablation: a demo's length, rate, cameras and size, but black frames.
+
+    Nothing of the real video gets through: frames and depth are zeros, and there are no
+    keyframes or keypoint tracks (they are read off the video). A policy that scores as
+    well shown this has not used the video.
+    """
+
+    keyframes = keyframes_doc = keypoints = None
+
+    def __init__(self, demo: Demo):
+        self._demo = demo
+        self.path, self.meta = demo.path, dict(demo.meta, blank=True)
+
+    def __repr__(self) -> str:
+        return f"BlankDemo({self._demo!r})"
+
+    def __getattr__(self, name: str):
+        if name in ("demo_id", "task", "condition", "num_frames", "fps", "stand_in", "cameras", "size", "timestamps"):
+            return getattr(self._demo, name)
+        raise AttributeError(f"a blank demo has no {name!r}")
+
+    def frames(self, camera: str, indices, size: tuple[int, int] | None = None) -> np.ndarray:
+        self._demo._check_camera(camera)
+        idx = check_indices(indices, self.num_frames)
+        h, w = size if size is not None else self.size
+        return np.zeros((idx.size, h, w, 3), np.uint8)
+
+    def depth(self, camera: str, indices) -> np.ndarray:
+        self._demo._check_camera(camera)
+        h, w = self.size
+        return np.zeros((check_indices(indices, self.num_frames).size, h, w), np.float32)
+
+
 class DemoDataset:
     """The demos of one task, condition and split.
 

@@ -36,7 +36,7 @@ class Job:
     cfg: DictConfig
     template: dict
     todo: list[RolloutSpec]
-    demo_ids: list[int]
+    demo_ids: dict[str, list[int]]  # task -> the demo ids shown from it (see cell.demo_keys)
 
 
 def policy_class_attr(cfg: DictConfig, name: str, default=False):

@@ -130,11 +130,11 @@ class WorkerPool:
                     if not self.procs[k].is_alive():
                         raise WorkerDied(k, held, self.procs[k].exitcode) from None
 
-    def run_job(self, cfg: dict, template: dict, demo_ids: Sequence[int], specs: Sequence[RolloutSpec],
+    def run_job(self, cfg: dict, template: dict, demo_ids: dict[str, list[int]], specs: Sequence[RolloutSpec],
                 sink: Callable[[RolloutRecord], None]) -> None:
         """Run `specs` over the workers, handing each finished record to `sink` (in this process)."""
         for box in self.inboxes:
-            box.put(("job", cfg, template, list(demo_ids)))
+            box.put(("job", cfg, template, dict(demo_ids)))
         todo, holding = list(reversed(specs)), {k: "setup" for k in range(self.n)}
         try:
             while holding:

@@ -31,7 +31,8 @@ class RolloutRecord:
     """One finished rollout.
 
     Cell and plan: task, suite (the label), policy, family / order / preset (the row's
-    place in a table), criterion, run, rollout, bank_entry, demo_id, demo_stand_in.
+    place in a table), criterion, run, rollout, bank_entry, demo_id, demo_task (the task whose
+    video was shown, when not its own), demo_mode (paired, shuffled, blank), demo_stand_in.
     Outcome: success (at the episode's end), success_once, steps, seconds, failure_reason
     (one of `FAILURE_REASONS`), error, progress (the task's partial progress), policy_info
     (the policy's own notes: a plan, a count, a server message), latency_ms (mean wall
@@ -52,6 +53,8 @@ class RolloutRecord:
     preset: str | None = None
     criterion: str = "paper"
     demo_id: int | None = None
+    demo_task: str | None = None
+    demo_mode: str = "paired"
     demo_stand_in: bool | None = None
     success_once: bool = False
     steps: int = 0

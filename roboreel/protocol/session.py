@@ -15,13 +15,13 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from roboreel.protocol import executors
-from roboreel.protocol.cell import run_plan
+from roboreel.protocol.cell import demo_keys, run_plan
 from roboreel.protocol.identity import (
     config_hash,
     record_path,
     results_root,
+    run_label,
     suite_distract,
-    suite_label,
     write_policy_meta,
 )
 from roboreel.protocol.records import RecordLog, RolloutRecord, record_template
@@ -42,14 +42,16 @@ class RunSession:
 
         self.cfg, self.task = cfg, cfg.task.id
         TASKS.get(self.task)  # an unknown task fails here, listing the known ones
-        self.label, self.distract = suite_label(cfg.suite), suite_distract(cfg.suite)
+        self.label, self.distract = run_label(cfg), suite_distract(cfg.suite)
         tasks = cfg.policy.tasks
         if tasks is not None and self.task not in tasks:
             raise PolicyCannotAttempt(f"policy {cfg.policy.name} cannot attempt {self.task} (it attempts {list(tasks)})")
         executors.check(cfg)  # a bad executor setting fails before anything is built
         self.bank = build(cfg.bank, task=self.task, distract=self.distract)
         e = cfg.eval
-        self.plan = run_plan(e.run, e.rollouts, e.runs, with_demos=cfg.suite.demo_condition is not None)
+        self.plan = run_plan(e.run, e.rollouts, e.runs, with_demos=cfg.suite.demo_condition is not None,
+                             bank_size=len(self.bank), task=self.task, demo=e.demo,
+                             tasks=str(cfg.benchmark_tasks).split(","))
         self.bank.entry(max(s.bank_entry for s in self.plan))  # too small a bank fails before any env is built
         root = results_root(cfg)
         write_policy_meta(root / self.label, cfg)
@@ -70,7 +72,7 @@ class RunSession:
         todo = [s for s in plan if s.rollout not in self.records.done]
         if len(todo) < len(plan):
             log.info("resuming %s: %d of %d rollouts already recorded", self.records.path, len(plan) - len(todo), len(plan))
-        demo_ids = sorted({s.demo_id for s in plan if s.demo_id is not None})
+        demo_ids = demo_keys(plan, self.task)
         self._render_demos(demo_ids)
         bar = tqdm(total=len(todo), desc=f"{self.label}/{self.cfg.policy.name}/{self.task} run{e.run}",
                    disable=not e.progress_bar, unit="rollout", dynamic_ncols=True)
@@ -92,17 +94,18 @@ class RunSession:
         print(f"[roboreel] {self.label} {self.cfg.policy.name} {self.task} run {e.run}: {rate:.1f}% success ({n} rollouts)")
         return rate
 
-    def _render_demos(self, ids) -> None:
+    def _render_demos(self, keys: dict[str, list[int]]) -> None:
         """Render missing stand-in demos once, here, before any executor opens them.
 
         A policy that does not watch the video (oracle, random, zero) is still paired with
         its demo ids in the records, but no demo is rendered or decoded for it.
         """
-        if not ids or not executors.policy_class_attr(self.cfg, "uses_demo"):
+        if not keys or not executors.policy_class_attr(self.cfg, "uses_demo"):
             return
-        demos = build(self.cfg.demos, task=self.task, condition=self.cfg.suite.demo_condition)
-        if demos is not None:
-            demos.prepare(ids)
+        for task, ids in keys.items():
+            demos = build(self.cfg.demos, task=task, condition=self.cfg.suite.demo_condition)
+            if demos is not None:
+                demos.prepare(ids)
 
     def close(self) -> None:
         records = getattr(self, "records", None)

@@ -19,11 +19,13 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 import roboreel
+from roboreel.demos.dataset import BlankDemo
 from roboreel.policies.base import Episode, as_batched
 from roboreel.protocol.cell import RolloutSpec
-from roboreel.protocol.identity import horizon, suite_distract, suite_label
+from roboreel.protocol.identity import horizon, run_label, suite_distract
 from roboreel.protocol.records import RolloutRecord
 from roboreel.protocol.rollout import RolloutLoop
+from roboreel.tasks.criteria import STRICT_VERSION
 from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
 log = logging.getLogger("roboreel")
@@ -78,7 +80,7 @@ def build_env(cfg: DictConfig, cameras, **overrides):
     """The task's env as the config describes it (one CPU sub-env unless overridden)."""
     assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
     return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
-                 max_episode_steps=horizon(cfg),
+                 max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
                  env_kwargs=OmegaConf.to_container(cfg.task.env_kwargs, resolve=True), assets=assets, **overrides)
 
 
@@ -93,11 +95,11 @@ class RolloutWorker:
 
     def __init__(self, cfg: DictConfig, template: dict, envs=None):
         self.cfg, self.task, self.template = cfg, cfg.task.id, dict(template)
-        self.label, distract = suite_label(cfg.suite), suite_distract(cfg.suite)
+        self.label, distract = run_label(cfg), suite_distract(cfg.suite)
         self.bank = build(cfg.bank, task=self.task, distract=distract)
         self.policy = as_batched(build(cfg.policy.model))
-        self.demos = build(cfg.demos, task=self.task, condition=cfg.suite.demo_condition)
-        self.watch = self.demos is not None and self.policy.uses_demo
+        self._demos: dict = {}
+        self.watch = cfg.suite.demo_condition is not None and self.policy.uses_demo
         freeze_gc_once()
         if envs is None:
             from roboreel.protocol.simenvs import CPUEnvs
@@ -110,26 +112,38 @@ class RolloutWorker:
         self.versions = self._versions()
         self._stand_in: dict[int, bool | None] = {}
 
-    def prepare_demos(self, ids) -> None:
-        """Open (after rendering any missing stand-ins) the demos a run shows."""
+    def demos(self, task: str):
+        """The evaluation demos of `task` in the suite's condition (a shuffled run shows other tasks')."""
+        if task not in self._demos:
+            self._demos[task] = build(self.cfg.demos, task=task, condition=self.cfg.suite.demo_condition)
+        return self._demos[task]
+
+    def prepare_demos(self, keys: dict[str, list[int]]) -> None:
+        """Open (after rendering any missing stand-ins) the demos a run shows: task -> ids."""
         if self.watch:
-            self.demos.prepare(sorted(ids))
+            for task, ids in keys.items():
+                self.demos(task).prepare(sorted(ids))
 
     def _versions(self) -> dict:
         import mani_skill
         import sapien
 
         u = self.envs.unwrapped(0)
-        return dict(roboreel=roboreel.__version__, mani_skill=mani_skill.__version__, sapien=sapien.__version__,
+        from roboreel.results.manifest import code_commit
+
+        return dict(roboreel=roboreel.__version__, code_commit=code_commit(), mani_skill=mani_skill.__version__, sapien=sapien.__version__,
                     **stack_versions(), bank_sha256=self.bank.sha256, env_version=u.ENV_VERSION,
                     robot_visuals="lowpoly" if u.robot_uids.endswith("lowpoly") else "original",
                     **({"distractor_version": DISTRACTOR_VERSION} if self.bank.distract else {}),
+                    **({"strict_version": STRICT_VERSION} if u.criterion == "strict" else {}),
                     **{f"policy_{k}": v for k, v in self.policy.provenance().items()})
 
     def episode(self, spec: RolloutSpec, i: int) -> Episode:
         entry = self.bank.entry(spec.bank_entry)
-        demo = self.demos.open(spec.demo_id) if self.watch else None
+        demo = self.demos(spec.demo_task or self.task).open(spec.demo_id) if self.watch and spec.demo_id is not None else None
         self._stand_in[spec.rollout] = None if demo is None else bool(demo.stand_in)
+        if demo is not None and spec.demo_mode == "blank":
+            demo = BlankDemo(demo)
         return Episode(task=self.task, description=self.cfg.task.description, demo=demo,
                        action_space=self.action_space, seed=entry.seed,
                        env=self.envs.unwrapped(i) if self.policy.privileged else None,
@@ -142,7 +156,7 @@ class RolloutWorker:
         for spec, out in loop.run(specs):
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,
-                demo_id=spec.demo_id, demo_stand_in=self._stand_in.pop(spec.rollout, None),
+                demo_id=spec.demo_id, demo_task=spec.demo_task, demo_mode=spec.demo_mode, demo_stand_in=self._stand_in.pop(spec.rollout, None),
                 **dataclasses.asdict(out), sim_backend=self.envs.sim_backend, num_envs=self.envs.num_envs,
                 versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
 

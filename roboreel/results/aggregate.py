@@ -18,6 +18,7 @@ def aggregate_results(
     results_dir: str | Path,
     expected_runs: int = 3,
     labels: Iterable[str] | None = None,
+    expected_rollouts: int = 20,
     *,
     conf_dirs: Sequence[str | Path] | None = None,
     charts: bool = True,
@@ -31,9 +32,10 @@ def aggregate_results(
 
     Args:
         results_dir: the results folder (``<label>/<policy>/<task>/run<K>.jsonl``).
-        expected_runs: the protocol's runs per cell; cells with fewer are incomplete.
+        expected_runs: the protocol's runs per cell; a cell with other runs is incomplete.
         labels: labels or table names to aggregate (a table's other settings come
             along); ``None`` for every label found.
+        expected_rollouts: the rollouts every run must hold (fewer: a smoke table).
         conf_dirs: config folders for policy / task YAML (default: the repo's ``conf``).
         charts: whether to draw the charts.
 
@@ -46,13 +48,13 @@ def aggregate_results(
     records = read_records(results_dir, [label for group in groups.values() for label in group])
     frames = {}
     for table, table_labels in groups.items():
-        frame = build_table_frame(results_dir, records, table_labels, expected_runs, conf_dirs)
+        frame = build_table_frame(results_dir, records, table_labels, expected_runs, conf_dirs, expected_rollouts)
         if frame.empty:
             continue
         out_dir = results_dir / table
         out_dir.mkdir(parents=True, exist_ok=True)
         frame.to_csv(out_dir / "table.csv", index=False)
-        (out_dir / "table.tex").write_text(render_latex(frame), encoding="utf-8")
+        (out_dir / "table.tex").write_text(render_latex(frame, expected_rollouts), encoding="utf-8")
         if charts:
             write_chart(frame, out_dir, title=table)
         frames[table] = frame

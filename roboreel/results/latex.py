@@ -42,6 +42,19 @@ STAND_IN_NOTE = (
     "Evaluated with simulator-rendered stand-in demonstrations, not the real human videos."
 )
 LOWPOLY_NOTE = "Robot rendered with its collision meshes as visuals."
+CRITERION_NOTES = {
+    "paper": "Success criterion: paper (the paper's task table, plus the conditions each task sheet "
+             "names where a measured exploit forced them: the grasp for Pick Cube, resting objects, "
+             "the basket upright and in place).",
+    "strict": "Success criterion: strict (objects at rest, upright and in place, drawers shut to within "
+              "2 cm, the toaster lever held 0.5 s, the arm no longer moving fast; see each task sheet).",
+}
+DEMO_NOTES = {
+    "shuffled": "Demo ablation: each rollout was shown the same-numbered evaluation video of another task.",
+    "blank": "Demo ablation: each rollout was shown a black video as long as its paired demonstration.",
+}
+CHANCE_NOTE = (r"$^\S$ Not above the random policy on the same bank entries (one-sided exact McNemar "
+               r"test on the discordant rollouts, $p \geq 0.05$).")
 _ESCAPED = frozenset("_&%#")
 
 
@@ -122,6 +135,7 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
     elif mark == "family":
         body = rf"\bm{{{body}}}"
     marks = ("" if row["complete"] else r"\dagger") + (r"\ddagger" if row["n_errors"] else "")
+    marks += r"\S" if row.get("above_chance") is False else ""
     return f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
 
 
@@ -165,14 +179,34 @@ def _header_lines(frame: pd.DataFrame, tasks: list[str]) -> list[str]:
     ]
 
 
+def _caption_notes(frame: pd.DataFrame, expected_rollouts: int) -> list[str]:
+    """What the table is: its criterion, its demo mode, and whether it is a smoke table."""
+    evaluated = frame[frame["status"] == STATUS_EVALUATED]
+    notes = []
+    runs = int(frame["expected_runs"].iloc[0])
+    if runs < 3 or expected_rollouts < 20:
+        notes.append(rf"Smoke table: {runs} run{'s' if runs != 1 else ''} of {expected_rollouts} rollouts, "
+                     r"not the protocol's $3 \times 20$.")
+    for criterion in sorted({c for v in evaluated["criterion"].dropna() for c in str(v).split(",")}):
+        notes.append(CRITERION_NOTES.get(criterion, f"Success criterion: {escape_latex(criterion)}."))
+    for mode in sorted({m for v in evaluated["demo_mode"].dropna() for m in str(v).split(",")}):
+        if mode in DEMO_NOTES:
+            notes.append(DEMO_NOTES[mode])
+    return notes
+
+
 def _footnotes(frame: pd.DataFrame) -> list[str]:
     evaluated = frame[frame["status"] == STATUS_EVALUATED]
     notes = []
     if not evaluated["complete"].all():
         runs = int(frame["expected_runs"].iloc[0])
+        why = "; ".join(
+            f"{escape_latex(str(r['display_name']))} on {escape_latex(str(r['task']))}: {r['incomplete']}"
+            for _, r in evaluated[~evaluated["complete"].astype(bool)].iterrows()
+        )
         notes.append(
-            rf"$^\dagger$ Incomplete: fewer than {runs} evaluation runs recorded; "
-            "mean and SEM are over the runs found."
+            rf"$^\dagger$ Incomplete (not exactly {runs} runs of their full rollouts; mean and SEM are over "
+            f"the expected runs found): {why}."
         )
     if evaluated["sem"].isna().any():
         notes.append("A cell with a single run shows no SEM.")
@@ -182,6 +216,8 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
             rf"$^\ddagger$ {errors} rollout{'s' if errors != 1 else ''} ended in an error "
             "(policy or environment) and count as failures."
         )
+    if (evaluated["above_chance"] == False).any():  # noqa: E712  (None: not tested)
+        notes.append(CHANCE_NOTE)
     if evaluated["n_stand_in"].sum():
         notes.append(STAND_IN_NOTE)
     if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():
@@ -189,7 +225,7 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
     return notes
 
 
-def render_latex(frame: pd.DataFrame) -> str:
+def render_latex(frame: pd.DataFrame, expected_rollouts: int = 20) -> str:
     """The ``table.tex`` text of one table frame.
 
     Args:
@@ -218,7 +254,7 @@ def render_latex(frame: pd.DataFrame) -> str:
             ]
         lines += _block_lines(frame[frame["label"] == label], tasks)
     lines += [r"\bottomrule", r"\end{tabular}%", "}"]
-    notes = _footnotes(frame)
+    notes = _caption_notes(frame, expected_rollouts) + _footnotes(frame)
     if notes:
         lines += [r"{\par\footnotesize", *(note + r"\par" for note in notes), "}"]
     return "\n".join(lines) + "\n"

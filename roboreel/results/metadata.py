@@ -47,6 +47,7 @@ class PolicyMeta:
     family: str
     order: float | None = None
     tasks: tuple[str, ...] | None = None
+    family_source: str | None = None  # where the family was read (None: nothing said it)
 
 
 def default_conf_dirs() -> tuple[Path, ...]:
@@ -139,6 +140,7 @@ def read_policy_meta(label_dir: Path, name: str, conf_dirs: Sequence[Path]) -> P
         family=family,
         order=float(order) if isinstance(order, int | float) else None,
         tasks=tuple(str(t) for t in tasks) if tasks is not None else None,
+        family_source="metadata" if fields.get("family") else None,
     )
 
 

@@ -8,8 +8,10 @@ folders decide a record's cell (label, policy, task), since the policy metadata 
 tables are found by folder; a file whose records name another suite, policy or task is
 counted where it lies, with a ``RecordWarning``. ``run`` falls back to the file name.
 A line that is not valid JSON (a job killed mid-write leaves a truncated last line) is
-skipped with a ``RecordWarning``. Lines repeating a ``(run, rollout)`` pair of a cell keep
-the last one, as a resumed job that rewrote a rollout intends.
+skipped with a ``RecordWarning``. What the reader cannot vouch for is refused with a
+``RecordError`` naming the file: a ``success`` that is not a boolean, two lines for one
+``(run, rollout)`` of a cell (the writer never writes a rollout twice: a resumed job
+appends only missing ones, and ``overwrite=true`` moves the old file aside).
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ RECORD_COLUMNS = (
     "order",
     "preset",
     "criterion",
+    "demo_mode",
+    "config_hash",
+    "sim_backend",
     "file",
     "line",
 )
@@ -47,6 +52,10 @@ RUN_FILE_PATTERN = re.compile(r"run(\d+)\.jsonl$")
 
 class RecordWarning(UserWarning):
     """A record line was skipped (truncated or not JSON)."""
+
+
+class RecordError(ValueError):
+    """Records a table cannot vouch for; the message names the file and the fix."""
 
 
 def record_files(results_dir: Path, labels: Iterable[str] | None = None) -> list[Path]:
@@ -89,7 +98,10 @@ def _parse_lines(path: Path) -> list[tuple[int, dict]]:
 
 def _record_row(record: dict, path: Path, number: int) -> dict:
     if "success" not in record:
-        raise ValueError(f"{path}:{number}: record has no 'success' key")
+        raise RecordError(f"{path}:{number}: record has no 'success' key")
+    if not isinstance(record["success"], bool):
+        raise RecordError(f"{path}:{number}: 'success' is {record['success']!r}, not true or false; "
+                          "fix or remove this line (only the simulator's verdict is counted)")
     # Hand-made and pre-schema files may lack the plan's fields: the folder and the file
     # name give the cell and the run, a missing rollout stays unknown.
     label, policy, task = path.parts[-4:-1]
@@ -100,7 +112,7 @@ def _record_row(record: dict, path: Path, number: int) -> dict:
     try:
         rec = RolloutRecord.from_dict(filled)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"{path}:{number}: not a rollout record: {err}") from None
+        raise RecordError(f"{path}:{number}: not a rollout record: {err}") from None
     versions = rec.versions if isinstance(rec.versions, dict) else {}
     return {
         "run": rec.run,
@@ -113,6 +125,9 @@ def _record_row(record: dict, path: Path, number: int) -> dict:
         "order": rec.order,
         "preset": rec.preset,
         "criterion": rec.criterion,
+        "demo_mode": rec.demo_mode,
+        "config_hash": rec.config_hash,
+        "sim_backend": rec.sim_backend,
         "line": number,
     }
 
@@ -143,13 +158,16 @@ def _read_file(path: Path) -> list[dict]:
     return rows
 
 
-def _drop_duplicates(frame: pd.DataFrame) -> pd.DataFrame:
+def _refuse_duplicates(frame: pd.DataFrame) -> None:
     # Only records that name their rollout can be recognised as repeats.
-    keyed = frame["rollout"].notna()
-    deduped = frame[keyed].drop_duplicates(
-        subset=["label", "policy", "task", "run", "rollout"], keep="last"
-    )
-    return pd.concat([deduped, frame[~keyed]]).sort_index()
+    keyed = frame[frame["rollout"].notna()]
+    dup = keyed[keyed.duplicated(subset=["label", "policy", "task", "run", "rollout"], keep=False)]
+    if not dup.empty:
+        first = dup.iloc[0]
+        lines = ", ".join(str(n) for n in dup[(dup["file"] == first["file"]) & (dup["rollout"] == first["rollout"])]["line"])
+        raise RecordError(f"{first['file']}: rollout {first['rollout']} of run {first['run']} is recorded "
+                          f"{len(dup[dup['rollout'] == first['rollout']])} times (lines {lines}); two jobs wrote one "
+                          "run file, or lines were copied. Keep one line per rollout, or rerun with overwrite=true")
 
 
 def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -> pd.DataFrame:
@@ -165,11 +183,13 @@ def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -
         ``None`` where the record does not say.
 
     Raises:
-        ValueError: a record has no ``success`` key.
+        RecordError: a record without a boolean ``success``, or a rollout recorded twice.
     """
     rows = [row for path in record_files(Path(results_dir), labels) for row in _read_file(path)]
     frame = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
     frame = frame.astype({"run": "int64", "rollout": "Int64", "success": "bool", "line": "int64"})
-    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "criterion"):
+    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "criterion",
+                   "demo_mode", "config_hash", "sim_backend"):
         frame[column] = frame[column].astype(object).where(frame[column].notna(), None)
-    return _drop_duplicates(frame).reset_index(drop=True)
+    _refuse_duplicates(frame)
+    return frame.reset_index(drop=True)

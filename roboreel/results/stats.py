@@ -14,12 +14,11 @@ from dataclasses import dataclass
 from decimal import ROUND_HALF_UP, Decimal
 
 import pandas as pd
+from scipy.stats import binomtest
 
 from roboreel.results.records import ERROR_REASONS
 
-# The two-sided 95% normal quantile, to the precision scipy gives.
-Z_95 = 1.959963984540054
-
+PAPER_ROLLOUTS = 20
 
 @dataclass(frozen=True)
 class CellStats:
@@ -35,7 +34,8 @@ class CellStats:
         n_success: successful rollouts.
         n_errors: rollouts that ended in ``policy_error`` or ``env_error``.
         n_runs: runs with at least one record.
-        complete: whether ``n_runs`` reaches the expected number of runs.
+        complete: exactly the expected runs, each with its expected rollouts.
+        incomplete: why not ('' when complete).
     """
 
     run_rates: dict[int, float]
@@ -48,27 +48,58 @@ class CellStats:
     n_errors: int
     n_runs: int
     complete: bool
+    incomplete: str = ""
 
 
-def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
-    """The Wilson score interval for a binomial proportion, in percent.
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval for a binomial proportion, in percent (scipy's `proportion_ci`).
 
     Args:
         successes: number of successes.
         n: number of trials.
-        z: the normal quantile (95% two-sided by default).
+        confidence: the interval's confidence level.
 
     Returns:
         ``(low, high)`` in percent; ``(nan, nan)`` when ``n`` is 0.
     """
     if n <= 0:
         return math.nan, math.nan
-    p = successes / n
-    denominator = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denominator
-    half = z / denominator * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    # Clamp only the floating-point dust at the ends (0/n, n/n).
-    return max(0.0, centre - half) * 100, min(1.0, centre + half) * 100
+    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low) * 100, float(ci.high) * 100
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    """A one-sided exact (McNemar) test that A succeeds more often than B on the same starts.
+
+    Attributes:
+        n_pairs: rollouts matched by (run, rollout), so by bank entry.
+        a_only: pairs where only A succeeded; b_only: where only B did.
+        p_value: P(at least `a_only` of the discordant pairs favour A | no difference).
+    """
+
+    n_pairs: int
+    a_success: int
+    b_success: int
+    a_only: int
+    b_only: int
+    p_value: float
+
+
+def paired_test(a: pd.DataFrame, b: pd.DataFrame, keys: tuple[str, ...] = ("run", "rollout")) -> PairedTest:
+    """McNemar's exact test, one-sided (A > B), on rollouts paired by ``(run, rollout)``.
+
+    Only the discordant pairs carry information: under no difference each favours A with
+    probability 1/2, so the p-value is scipy's ``binomtest(a_only, a_only + b_only, 0.5,
+    alternative="greater")``; with no discordant pair it is 1.
+    """
+    keys = list(keys)
+    both = a[[*keys, "success"]].merge(b[[*keys, "success"]], on=keys, suffixes=("_a", "_b"))
+    sa, sb = both["success_a"].astype(bool), both["success_b"].astype(bool)
+    a_only, b_only = int((sa & ~sb).sum()), int((~sa & sb).sum())
+    n = a_only + b_only
+    p = 1.0 if n == 0 else float(binomtest(a_only, n, 0.5, alternative="greater").pvalue)
+    return PairedTest(len(both), int(sa.sum()), int(sb.sum()), a_only, b_only, p)
 
 
 def mean_sem(rates: list[float]) -> tuple[float, float]:
@@ -88,20 +119,41 @@ def mean_sem(rates: list[float]) -> tuple[float, float]:
     return float(series.mean()), float(series.std(ddof=1) / math.sqrt(len(rates)))
 
 
-def cell_stats(records: pd.DataFrame | list[dict], expected_runs: int = 3) -> CellStats:
+def completeness(runs: dict[int, int], expected_runs: int, expected_rollouts: int) -> str:
+    """Why a cell is incomplete ('' when it is complete): runs -> rollouts recorded.
+
+    Complete means exactly runs 0 .. expected_runs-1, each with its `expected_rollouts`.
+    """
+    why = [f"run {r} missing" for r in range(expected_runs) if r not in runs]
+    why += [f"run {r} has {n} of {expected_rollouts} rollouts" for r, n in sorted(runs.items())
+            if r < expected_runs and n != expected_rollouts]
+    extra = sorted(r for r in runs if r >= expected_runs)
+    if extra:
+        why.append(f"extra run{'s' if len(extra) > 1 else ''} {', '.join(map(str, extra))} not averaged")
+    return "; ".join(why)
+
+
+def cell_stats(records: pd.DataFrame | list[dict], expected_runs: int = 3,
+               expected_rollouts: int = PAPER_ROLLOUTS) -> CellStats:
     """Compute a cell's statistics from its records.
+
+    Only runs 0 .. expected_runs-1 are averaged (an extra run is reported, never folded in).
 
     Args:
         records: the cell's rollout records (columns ``run``, ``success`` and optionally
             ``failure_reason``), as a DataFrame or a list of record dicts.
-        expected_runs: the protocol's number of runs; fewer makes the cell incomplete.
+        expected_runs: the protocol's number of runs.
+        expected_rollouts: the rollouts each run must hold.
 
     Returns:
         The cell's ``CellStats``.
     """
     frame = pd.DataFrame(records) if not isinstance(records, pd.DataFrame) else records
     if frame.empty:
-        return CellStats({}, math.nan, math.nan, math.nan, math.nan, 0, 0, 0, 0, False)
+        return CellStats({}, math.nan, math.nan, math.nan, math.nan, 0, 0, 0, 0, False, "no records")
+    counts = {int(r): int(n) for r, n in frame["run"].astype(int).value_counts().items()}
+    why = completeness(counts, expected_runs, expected_rollouts)
+    frame = frame[frame["run"].astype(int) < expected_runs]
     success = frame["success"].astype(bool)
     by_run = success.groupby(frame["run"].astype(int)).mean() * 100
     run_rates = {int(run): float(rate) for run, rate in by_run.items()}
@@ -119,7 +171,8 @@ def cell_stats(records: pd.DataFrame | list[dict], expected_runs: int = 3) -> Ce
         n_success=n_success,
         n_errors=int(reasons.isin(ERROR_REASONS).sum()),
         n_runs=len(run_rates),
-        complete=len(run_rates) >= expected_runs,
+        complete=not why,
+        incomplete=why,
     )
 
 

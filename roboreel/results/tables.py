@@ -4,6 +4,14 @@ A table is named by its suite; a label ``<suite>-<setting>`` (``PD-clean``,
 ``PD-distract``) is one setting of the suite's table, and every other label is a table
 of its own. Cells are ``evaluated`` (records exist), ``not_applicable`` (the policy's
 ``tasks`` excludes the task and there are no records) or ``missing`` (no records yet).
+
+A cell is complete only with exactly its expected runs, each holding its expected
+rollouts (``incomplete`` says why not). Every non-reference cell is compared with the
+random row of its label rollout by rollout (the same bank entries): ``p_vs_random`` is the
+one-sided exact McNemar p-value and ``above_chance`` whether it is below 5 %. The frame
+refuses what it cannot vouch for (``RecordError``): one cell's records made with
+different config hashes or on different simulation backends, and a policy folder with no
+metadata saying its family.
 """
 
 from __future__ import annotations
@@ -14,6 +22,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from roboreel.protocol.identity import LABEL_MODIFIERS
 from roboreel.results.metadata import (
     FAMILIES,
     PolicyMeta,
@@ -21,8 +30,8 @@ from roboreel.results.metadata import (
     read_policy_meta,
     task_header_lines,
 )
-from roboreel.results.records import RUN_FILE_PATTERN
-from roboreel.results.stats import cell_stats, format_mean_sem
+from roboreel.results.records import RUN_FILE_PATTERN, RecordError
+from roboreel.results.stats import PAPER_ROLLOUTS, cell_stats, format_mean_sem, paired_test
 
 STATUS_EVALUATED, STATUS_NA, STATUS_MISSING = "evaluated", "not_applicable", "missing"
 STAT_COLUMNS = (
@@ -36,15 +45,26 @@ STAT_COLUMNS = (
     "n_runs",
     "expected_runs",
     "complete",
+    "incomplete",
+    "p_vs_random",
+    "above_chance",
     "n_stand_in",
     "robot_visuals",
+    "criterion",
+    "demo_mode",
 )
+CHANCE_POLICY, ALPHA = "random", 0.05
 
 
 def split_label(label: str) -> tuple[str, str]:
-    """Split a suite label into (table name, setting): ``PD-clean`` -> ``("PD", "clean")``."""
-    table, _, setting = label.partition("-")
-    return table, setting
+    """Split a label into (table name, setting): ``PD-clean-strict`` -> ``("PD-strict", "clean")``.
+
+    The modifiers (criterion, demo mode) name a table of their own: ``ND-strict`` is never
+    one table with ``ND``.
+    """
+    suite, *rest = label.split("-")
+    table = "-".join([suite, *(w for w in rest if w in LABEL_MODIFIERS)])
+    return table, "-".join(w for w in rest if w not in LABEL_MODIFIERS)
 
 
 def family_rank(family: str) -> int:
@@ -104,10 +124,27 @@ def _cell_status(meta: PolicyMeta, task: str, cell: pd.DataFrame) -> str:
     return STATUS_MISSING
 
 
+def _check_cell(cell: pd.DataFrame) -> None:
+    """Refuse a cell whose records are not one experiment."""
+    for column, what in (("config_hash", "config hashes"), ("sim_backend", "simulation backends")):
+        values = sorted({v for v in cell[column] if v is not None})
+        if len(values) > 1:
+            files = sorted(set(cell["file"]))
+            raise RecordError(f"{files[0].rsplit('/', 1)[0]}: runs made with different {what} ({', '.join(values)}) "
+                              f"in one cell ({', '.join(f.rsplit('/', 1)[1] for f in files)}); rerun the odd ones "
+                              "with the cell's config, or move them to another results folder")
+
+
+def _one(cell: pd.DataFrame, column: str) -> str | None:
+    values = sorted({str(v) for v in cell[column] if v is not None})
+    return ",".join(values) if values else None
+
+
 def _cell_row(
-    label: str, meta: PolicyMeta, task: str, cell: pd.DataFrame, expected_runs: int
+    label: str, meta: PolicyMeta, task: str, cell: pd.DataFrame, expected_runs: int, expected_rollouts: int
 ) -> dict:
-    stats = cell_stats(cell, expected_runs)
+    _check_cell(cell)
+    stats = cell_stats(cell, expected_runs, expected_rollouts)
     visuals = sorted({v for v in cell["robot_visuals"] if v is not None})
     row = {
         "label": label,
@@ -124,9 +161,19 @@ def _cell_row(
         row[name] = getattr(stats, name)
     row.update(n_errors=stats.n_errors, n_runs=stats.n_runs, expected_runs=expected_runs)
     row["complete"] = stats.complete
+    row["incomplete"] = stats.incomplete if not cell.empty else ""
     row["n_stand_in"] = int(cell["demo_stand_in"].map(lambda v: v is True).sum())
     row["robot_visuals"] = ",".join(visuals)
+    row["criterion"], row["demo_mode"] = _one(cell, "criterion"), _one(cell, "demo_mode")
     return row
+
+
+def _chance(row: dict, cell: pd.DataFrame, chance: pd.DataFrame, expected_runs: int) -> dict:
+    """The cell against the random row on the same starts (reference rows are not tested)."""
+    if row["family"] == "reference" or cell.empty or chance.empty:
+        return {"p_vs_random": math.nan, "above_chance": None}
+    test = paired_test(cell[cell["run"] < expected_runs], chance[chance["run"] < expected_runs])
+    return {"p_vs_random": test.p_value, "above_chance": bool(test.p_value < ALPHA)}
 
 
 def _order_columns(frame: pd.DataFrame, expected_runs: int) -> pd.DataFrame:
@@ -143,6 +190,7 @@ def build_table_frame(
     labels: Sequence[str],
     expected_runs: int,
     conf_dirs: Sequence[Path],
+    expected_rollouts: int = PAPER_ROLLOUTS,
 ) -> pd.DataFrame:
     """Build one table's frame: a row per (label, policy, task), sorted for display.
 
@@ -152,6 +200,7 @@ def build_table_frame(
         labels: the table's labels (one, or the settings of one suite).
         expected_runs: the protocol's number of runs.
         conf_dirs: config folders for policy and task YAML.
+        expected_rollouts: the rollouts each run must hold (20; fewer for a smoke table).
 
     Returns:
         The frame, with the columns written to ``table.csv``.
@@ -163,12 +212,14 @@ def build_table_frame(
     rows = []
     for label in labels:
         in_label = records[records["label"] == label]
+        chance = in_label[in_label["policy"] == CHANCE_POLICY]
         for name in _policy_names(results_dir / label, in_label):
             of_policy = in_label[in_label["policy"] == name]
-            meta = _with_record_placement(read_policy_meta(results_dir / label, name, conf_dirs), of_policy)
+            meta = _policy_meta(results_dir / label, name, conf_dirs, of_policy)
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]
-                rows.append(_cell_row(label, meta, task, cell, expected_runs))
+                row = _cell_row(label, meta, task, cell, expected_runs, expected_rollouts)
+                rows.append({**row, **_chance(row, cell, chance[chance["task"] == task], expected_runs)})
     frame = pd.DataFrame(rows)
     if frame.empty:
         return _order_columns(frame, expected_runs)
@@ -176,6 +227,16 @@ def build_table_frame(
     frame["rank"] = frame["family"].map(family_rank)
     frame = frame.sort_values(["label", "rank", "order", "policy", "task"], na_position="last")
     return _order_columns(frame.drop(columns="rank"), expected_runs).reset_index(drop=True)
+
+
+def _policy_meta(label_dir: Path, name: str, conf_dirs, of_policy: pd.DataFrame) -> PolicyMeta:
+    """The row's metadata; a policy whose family nothing states is refused, not guessed."""
+    meta = _with_record_placement(read_policy_meta(label_dir, name, conf_dirs), of_policy)
+    if meta.family_source is None and of_policy["family"].dropna().empty:
+        raise RecordError(f"{label_dir / name}: no policy metadata says this policy's family (no policy.json, "
+                          f"no conf/policy/{name}.yaml, no family in its records); the runner writes policy.json, "
+                          "or add one: {\"name\": ..., \"family\": \"implicit\", \"display_name\": ...}")
+    return meta
 
 
 def _with_record_placement(meta, of_policy: pd.DataFrame):
@@ -197,7 +258,8 @@ def cell_text(row: pd.Series) -> str:
         return "--"
     text = format_mean_sem(row["mean"], row["sem"])
     text += "" if row["complete"] else " †"
-    return text + (" ‡" if row["n_errors"] else "")
+    text += " ‡" if row["n_errors"] else ""
+    return text + (" §" if row.get("above_chance") is False else "")
 
 
 def _column_names(frame: pd.DataFrame) -> pd.Series:
@@ -229,9 +291,11 @@ def format_table_text(df: pd.DataFrame) -> str:
     table = table.reindex(columns=columns).droplevel("task")
     table.columns.name = None
     lines = [table.to_string()]
-    if not frame.loc[frame["status"] == STATUS_EVALUATED, "complete"].all():
-        runs = int(frame["expected_runs"].iloc[0])
-        lines.append(f"† incomplete: fewer than {runs} runs")
+    evaluated = frame[frame["status"] == STATUS_EVALUATED]
+    for _, row in evaluated[~evaluated["complete"].astype(bool)].iterrows():
+        lines.append(f"† incomplete: {row['display_name']} {row['task']}: {row['incomplete']}")
+    if (evaluated["above_chance"] == False).any():  # noqa: E712  (None: not tested)
+        lines.append("§ not above the random policy on the same bank entries (one-sided exact McNemar, p >= 0.05)")
     if frame["n_errors"].fillna(0).sum():
         lines.append(f"‡ {int(frame['n_errors'].sum())} errored rollouts, counted as failures")
     return "\n".join(lines)

@@ -155,3 +155,18 @@ class PoseReader(ZeroMotionPolicy):
         self.seen.append({k: (v.shape if hasattr(v, "shape") else {n: a.shape for n, a in v.items()})
                           for k, v in obs.items()})
         return super().act(obs)
+
+
+class DemoEchoPolicy(ZeroMotionPolicy):
+    """Holds still and says what it was shown: the demo's task and its first frame's mean pixel."""
+
+    uses_demo = True
+
+    def reset(self, episode):
+        super().reset(episode)
+        frame = episode.demo.frames(episode.demo.cameras[0], [0])
+        self._shown = {"demo_task": episode.demo.task, "mean_pixel": float(frame.mean()),
+                       "num_frames": int(episode.demo.num_frames)}
+
+    def info(self) -> dict:
+        return dict(self._shown)

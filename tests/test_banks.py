@@ -10,19 +10,10 @@ import sys
 import numpy as np
 import pytest
 
-from roboreel.banks import BankError, EvaluationBank, entry_index, restore
+from roboreel.banks import BankError, EvaluationBank, restore
 from roboreel.banks.bank import DATA_DIR, read_manifest
 
 SHIPPED = sorted(read_manifest())
-
-
-def test_slicing_follows_the_protocol():
-    assert [entry_index(k, i) for k, i in [(0, 0), (0, 19), (1, 0), (2, 19), (3, 0)]] == [0, 19, 20, 59, 60]
-    # Rollouts beyond 20 come after the paper's 60 entries, in order, run by run.
-    assert [entry_index(0, i, rollouts=25) for i in (19, 20, 24)] == [19, 60, 64]
-    assert entry_index(1, 20, rollouts=25) == 65
-    with pytest.raises(BankError):
-        entry_index(3, 20, rollouts=25)
 
 
 def test_asking_beyond_the_bank_is_a_clear_error():

@@ -46,6 +46,9 @@ def results(tmp_path):
     for run in range(3):
         _write_run(root, "PD-clean", "point_policy", "push_cube", run, 16)
         _write_run(root, "PD-distract", "point_policy", "push_cube", run, 8 + run)
+    for label in ("PD-clean", "PD-distract"):  # the runner writes one per policy folder
+        meta = {"name": "point_policy", "display_name": "PointPolicy", "family": "pose_defined"}
+        (root / label / "point_policy" / "policy.json").write_text(json.dumps(meta))
     return root
 
 
@@ -107,12 +110,18 @@ def test_text_table_marks_incomplete_cells(results):
     text = format_table_text(aggregate_results(results, charts=False)["ND"])
     assert "Pick Cube" in text and "98.3 ± 1.7" in text
     assert "72.0 ± 2.0 †" in text  # (73.9 + 70.0) / 2, SEM 3.913 / sqrt(2)
-    assert "† incomplete: fewer than 3 runs" in text
+    assert "† incomplete: Oracle push_cube: run 2 missing; run 0 has 23 of 20 rollouts" in text
 
 
-def test_expected_runs_sets_completeness(results):
-    frame = aggregate_results(results, expected_runs=2, labels=["ND"], charts=False)["ND"]
-    assert frame["complete"].all()
+def test_completeness_needs_exactly_the_expected_runs_and_rollouts(results):
+    frame = aggregate_results(results, expected_runs=2, labels=["ND"], charts=False)["ND"].set_index("task")
+    # Three runs where two are expected: the extra one is flagged and never averaged in.
+    assert not frame.at["pick_cube", "complete"]
+    assert frame.at["pick_cube", "incomplete"] == "extra run 2 not averaged"
+    assert frame.at["pick_cube", "mean"] == 100.0 and frame.at["pick_cube", "n_rollouts"] == 40
+    assert frame.at["push_cube", "incomplete"] == "run 0 has 23 of 20 rollouts"
+    smoke = aggregate_results(results, expected_runs=3, expected_rollouts=20, labels=["PD"], charts=False)["PD"]
+    assert smoke["complete"].all()
 
 
 def test_cli_prints_the_tables(results):
@@ -149,7 +158,7 @@ def test_pd_chart_shows_clean_and_distract_bars(results):
     frame = aggregate_results(results, labels=["PD"], charts=False)["PD"]
     axes = build_chart(frame, "PD").axes[0]
     legend = [t.get_text() for t in axes.get_legend().get_texts()]
-    assert legend == ["point_policy (Without distractors)", "point_policy (With distractors)"]
+    assert legend == ["PointPolicy (Without distractors)", "PointPolicy (With distractors)"]
     heights = [
         [bar.get_height() for bar in bars] for bars in axes.containers if hasattr(bars, "patches")
     ]

@@ -202,7 +202,8 @@ def test_table_tex_cells_and_footnotes(nd_results):
     assert r"$\bm{30.0 \pm 0.0}$" in vid2robot
     assert r"${0.0 \pm 0.0}^{\ddagger}$" in vid2robot
     assert r"$100.0 \pm 0.0$ & $100.0 \pm 0.0$" in oracle  # reference: never marked
-    assert r"$^\dagger$ Incomplete: fewer than 3 evaluation runs" in tex
+    assert r"$^\dagger$ Incomplete (not exactly 3 runs of their full rollouts" in tex
+    assert "run 2 missing" in tex
     assert r"$^\ddagger$ 60 rollouts ended in an error" in tex
     assert "stand-in demonstrations, not the real human videos." in tex
     assert "Robot rendered with its collision meshes as visuals." in tex

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from roboreel.results import cell_stats, read_records, wilson_interval
-from roboreel.results.records import RecordWarning
+from roboreel.results.records import RecordError, RecordWarning
 from roboreel.results.stats import format_mean_sem, round_1
 
 
@@ -106,20 +106,19 @@ def test_truncated_last_line_is_skipped_with_a_warning(tmp_path):
     assert frame["success"].sum() == 2
 
 
-def test_duplicate_run_rollout_keeps_the_last(tmp_path):
+def test_duplicate_run_rollout_is_refused(tmp_path):
     lines = [json.dumps(r) for r in _records(0, 0, 3)]  # rollouts 0, 1, 2 all failed
-    rerun = {
-        "task": "pick_cube",
-        "suite": "ND",
-        "policy": "p",
-        "run": 0,
-        "rollout": 1,
-        "success": True,
-    }
-    _write(tmp_path / "ND" / "p" / "pick_cube" / "run0.jsonl", [*lines, json.dumps(rerun)])
-    frame = read_records(tmp_path)
-    assert len(frame) == 3
-    assert frame.set_index("rollout")["success"].to_dict() == {0: False, 1: True, 2: False}
+    again = {"task": "pick_cube", "suite": "ND", "policy": "p", "run": 0, "rollout": 1, "success": True}
+    _write(tmp_path / "ND" / "p" / "pick_cube" / "run0.jsonl", [*lines, json.dumps(again)])
+    with pytest.raises(RecordError, match=r"run0.jsonl: rollout 1 of run 0 is recorded 2 times \(lines 2, 4\)"):
+        read_records(tmp_path)
+
+
+def test_non_boolean_success_is_refused(tmp_path):
+    bad = {"task": "pick_cube", "suite": "ND", "policy": "p", "run": 0, "rollout": 0, "success": 1}
+    _write(tmp_path / "ND" / "p" / "pick_cube" / "run0.jsonl", [json.dumps(bad)])
+    with pytest.raises(RecordError, match=r"run0.jsonl:1: 'success' is 1, not true or false"):
+        read_records(tmp_path)
 
 
 def test_minimal_records_from_other_writers(tmp_path):
@@ -132,7 +131,7 @@ def test_minimal_records_from_other_writers(tmp_path):
     # Without a rollout index no line can be a repeat: all four count.
     assert len(frame) == 4
     assert set(frame["label"]) == {"WD"}
-    assert cell_stats(frame, expected_runs=1).mean == 75.0
+    assert cell_stats(frame, expected_runs=2, expected_rollouts=4).mean == 75.0
     assert frame["failure_reason"].isna().all()
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -45,13 +44,3 @@ def test_plate_area_margin_is_a_config_value():
     assert bool(_place(env, (0.02, 0.0), _floor(env))["success"])
     assert not bool(_place(env, (0.06, 0.0), _floor(env))["success"])
     env.close()
-
-
-def test_oracle_puts_the_bowl_on_the_plate_from_fresh_seeds():
-    env = make_env("bowl_in_plate")
-    results = []
-    for seed in (11, 12):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        results.append(run_solver(env, SOLVERS.get("bowl_in_plate"), PandaPlanner(env.unwrapped))["success"])
-    env.close()
-    assert any(results), results

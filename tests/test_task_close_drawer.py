@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import torch
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -54,12 +53,3 @@ def test_a_restored_start_measures_against_its_own_opening(env):
     assert abs(float(base.initial_opening[0]) - want) < 1e-6
     assert float(info["drawer_closed_frac"][0]) == pytest.approx(0.0, abs=1e-5)
     assert torch.allclose(info["drawer_initial_opening"], base.initial_opening)
-
-
-def test_oracle_closes_the_drawer_from_fresh_seeds(env):
-    planner, wins = None, 0
-    for seed in (101, 102):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        planner = planner or PandaPlanner(env.unwrapped)
-        wins += run_solver(env, SOLVERS.get("close_drawer"), planner)["success"]
-    assert wins >= 1

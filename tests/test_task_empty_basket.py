@@ -7,7 +7,6 @@ import pytest
 import sapien
 import torch
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -65,19 +64,6 @@ def test_a_toy_in_the_air_is_not_out_yet(env):
     assert bool(info["elephant_toy_out"]) and int(info["toys_resting"]) == 1 and not bool(info["success"])
     toy.set_linear_velocity(torch.zeros(1, 3))
     assert bool(env.unwrapped.evaluate()["success"])
-
-
-def test_oracle_solves_one_of_two_fresh_seeds():
-    e = make_env("empty_basket")
-    planner, solved = None, False
-    for seed in (7, 8):
-        e.reset(seed=seed, options=dict(reconfigure=True))
-        planner = planner or PandaPlanner(e.unwrapped)
-        if run_solver(e, SOLVERS.get("empty_basket"), planner)["success"]:
-            solved = True
-            break
-    e.close()
-    assert solved
 
 
 def test_knocking_the_basket_over_or_away_is_not_emptying_it(env):

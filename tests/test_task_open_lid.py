@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -42,13 +41,3 @@ def test_pot_area_margin_is_a_config_value():
     env.reset(seed=0)
     assert not bool(_place_lid(env, (0.0, 0.22))["success"])
     env.close()
-
-
-def test_oracle_takes_the_lid_off_from_fresh_seeds():
-    env = make_env("open_lid")
-    results = []
-    for seed in (11, 12):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        results.append(run_solver(env, SOLVERS.get("open_lid"), PandaPlanner(env.unwrapped))["success"])
-    env.close()
-    assert any(results), results

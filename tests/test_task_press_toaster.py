@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -47,11 +46,3 @@ def test_a_released_lever_springs_back_up(env):
     for _ in range(20):
         _, _, _, _, info = env.step(hold)
     assert float(info["lever_pressed_frac"][0]) < 0.1 and not bool(info["success"])
-
-
-def test_oracle_presses_the_lever_from_fresh_seeds(env):
-    planner, wins = PandaPlanner(env.unwrapped), 0
-    for seed in (101, 102):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        wins += run_solver(env, SOLVERS.get("press_toaster"), planner)["success"]
-    assert wins >= 1

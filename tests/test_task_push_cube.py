@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -51,14 +50,3 @@ def test_a_restored_state_starts_from_the_restored_cube():
     assert float(info["displacement"]) < 1e-5 and not bool(info["success"])
     assert bool(_move_cube(env, restored + [0.0, -0.06])["success"])
     env.close()
-
-
-def test_oracle_pushes_the_cube_from_fresh_seeds():
-    env = make_env("push_cube")
-    results = []
-    for seed in (11, 12):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        results.append(run_solver(env, SOLVERS.get("push_cube"), PandaPlanner(env.unwrapped))["success"])
-    env.close()
-    assert any(results), results
-

@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 NEST = 0.044  # a nested cup's origin above the lower cup's (measured: 4 cm + polygon play)
@@ -55,17 +54,3 @@ def test_tolerance_is_a_config_value():
     e.reset(seed=0)
     assert bool(_stack(e, ["dark_blue_cup", "red_cup", "light_blue_cup"], dx=0.01)["success"])
     e.close()
-
-
-@pytest.mark.slow
-def test_oracle_solves_one_of_two_fresh_seeds():
-    e = make_env("stack_cups")
-    planner, solved = None, False
-    for seed in (7, 8):
-        e.reset(seed=seed, options=dict(reconfigure=True))
-        planner = planner or PandaPlanner(e.unwrapped)
-        if run_solver(e, SOLVERS.get("stack_cups"), planner)["success"]:
-            solved = True
-            break
-    e.close()
-    assert solved

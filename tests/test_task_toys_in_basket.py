@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 IN_A, IN_B, OUT = (0.0, 0.045), (0.0, -0.045), (0.0, 0.3)
@@ -53,16 +52,3 @@ def test_margins_are_config_values():
     e.reset(seed=0)
     assert not bool(_place(e, IN_A, IN_B)["success"])  # 4.5 cm out, the margin leaves 3.4 cm
     e.close()
-
-
-def test_oracle_solves_one_of_two_fresh_seeds():
-    e = make_env("toys_in_basket")
-    planner, solved = None, False
-    for seed in (7, 8):
-        e.reset(seed=seed, options=dict(reconfigure=True))
-        planner = planner or PandaPlanner(e.unwrapped)
-        if run_solver(e, SOLVERS.get("toys_in_basket"), planner)["success"]:
-            solved = True
-            break
-    e.close()
-    assert solved

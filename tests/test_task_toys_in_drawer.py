@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 import sapien
 
-from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
 from roboreel.tasks import make_env
 
 
@@ -54,11 +53,3 @@ def test_close_fraction_is_a_config_value():
     env.reset(seed=0)
     assert not bool(_place(env, 0.6)["success"])
     env.close()
-
-
-def test_oracle_puts_the_toy_away_from_fresh_seeds(env):
-    planner, wins = PandaPlanner(env.unwrapped), 0
-    for seed in (101, 102):
-        env.reset(seed=seed, options=dict(reconfigure=True))
-        wins += run_solver(env, SOLVERS.get("toys_in_drawer"), planner)["success"]
-    assert wins >= 1

@@ -20,7 +20,10 @@ class OraclePolicy(SimplePolicy):
     privileged = True
     observations = ()  # it reads the simulator itself
 
-    def __init__(self):
+    def __init__(self, action_noise: float = 0.0):
+        # Gaussian noise (rad) on the arm's joint targets, seeded by the episode: the check
+        # that the strict criterion is not over-strict (a slightly shaky solver still meets it).
+        self.action_noise = float(action_noise)
         self._planner_for = None
         self._planner = None
         self.failure: str | None = None
@@ -32,19 +35,27 @@ class OraclePolicy(SimplePolicy):
         self._env = env
         self._gen = SOLVERS.get(episode.task)(env, self._planner)
         self._gripper, self.failure = 1.0, None
+        self._rng = np.random.default_rng(episode.seed)
 
     def act(self, obs: dict) -> np.ndarray:
         if self._gen is not None:
             try:
                 chunk = next(self._gen)
                 self._gripper = float(chunk[-1, 7])
-                return chunk
+                return self._noisy(chunk)
             except StopIteration:
                 self._gen = None
             except OracleFailure as exc:
                 self._gen, self.failure = None, str(exc)
         qpos = self._env.agent.robot.get_qpos()[0, :7].cpu().numpy()
-        return np.hstack([qpos, self._gripper]).astype(np.float32)
+        return self._noisy(np.hstack([qpos, self._gripper]).astype(np.float32)[None])
+
+    def _noisy(self, chunk: np.ndarray) -> np.ndarray:
+        if not self.action_noise:
+            return chunk
+        out = np.array(chunk, dtype=np.float32, copy=True)
+        out[:, :7] += self._rng.normal(0.0, self.action_noise, size=out[:, :7].shape).astype(np.float32)
+        return out
 
     def info(self) -> dict:
         return {"oracle_failure": self.failure} if self.failure else {}

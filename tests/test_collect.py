@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 import h5py
@@ -117,6 +118,7 @@ def test_lerobot_export_loads_in_a_dataloader(collected, tmp_path, monkeypatch):
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     export_lerobot(nd, tmp_path / "nd", log=None)
     export_lerobot(wd, tmp_path / "wd", log=None)
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # SVT-AV1's real-time priority is undone
     data = dataset_cls("roboreel/pick_cube-ND", root=tmp_path / "nd", video_backend=video_backend())
     steps = [read_meta(p)["steps"] for p in episode_dirs(nd)]
     assert data.num_episodes == 2 and len(data) == sum(steps) and data.fps == 30

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import importlib.machinery
 import importlib.util
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 LEROBOT_INSTALL = 'pip install -e ".[lerobot]" && pip install --no-deps lerobot==0.3.2'
@@ -84,3 +87,21 @@ def video_backend() -> str:
     except (ImportError, OSError, RuntimeError):
         return "pyav"
     return "torchcodec"
+
+
+@contextmanager
+def keep_scheduling() -> Iterator[None]:
+    """Give the calling thread back its scheduling policy after LeRobot has encoded videos.
+
+    LeRobot's default codec, SVT-AV1 (libsvtav1), switches the thread that opens the encoder
+    to SCHED_FIFO at priority 99 wherever it is allowed to (as root). Every process forked or
+    spawned later inherits it: measured here, the test process running after an export
+    started two rollout workers at FIFO 99, which took both cores, and a camera env built in
+    another process did not finish in 200 s. (`tests/test_collect.py` checks it is undone.)
+    """
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        yield
+    finally:
+        if os.sched_getscheduler(0) != policy or os.sched_getparam(0) != param:
+            os.sched_setscheduler(0, policy, param)

@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from roboreel.collect.lerobot_compat import import_lerobot_dataset
+from roboreel.collect.lerobot_compat import import_lerobot_dataset, keep_scheduling
 from roboreel.collect.record import TRAJECTORY, episode_dirs, read_meta
 from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
 
@@ -129,6 +129,7 @@ def export_lerobot(collected: str | Path, root: str | Path, repo_id: str | None 
         start = time.perf_counter()
         for frame in episode_frames(episode, meta["cameras"]):
             dataset.add_frame(frame, task=description)
-        dataset.save_episode()
+        with keep_scheduling():  # SVT-AV1 would leave this process at real-time priority
+            dataset.save_episode()
         log(f"export {repo_id} {episode.name}: {time.perf_counter() - start:.1f} s")
     return root

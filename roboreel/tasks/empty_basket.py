@@ -91,9 +91,7 @@ class EmptyBasketEnv(RoboReelEnv):
 
     def basket_in_place(self) -> torch.Tensor:
         """Upright within the tilt limit and not shifted beyond the limit since reset (batched)."""
-        w, x, y, _ = self.basket.pose.q.unbind(dim=1)
-        up_z = 1.0 - 2.0 * (x * x + y * y)  # z of the basket's own up axis, in the world
-        upright = up_z >= float(np.cos(np.deg2rad(self.basket_max_tilt_deg)))
+        upright = criteria.upright(self.basket, self.basket_max_tilt_deg)
         # The start is snapshot when reset returns (also after `reset_to_env_states`).
         return upright & (self.shift("basket") <= self.basket_max_shift)
 

@@ -13,6 +13,7 @@ defaults:
 benchmark_tasks: bowl_in_plate,close_drawer,empty_basket,open_lid,pick_cube,press_toaster,push_cube,stack_cups,toys_in_basket,toys_in_drawer
 
 results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
+checkpoints_dir: checkpoints  # learned policies: <checkpoints_dir>/<policy>/<train condition>/last.pt (train.py)
 overwrite: false            # true: move a run file made with another config aside (kept as .bak)
 
 env:

@@ -47,6 +47,14 @@ class PolicyConfig:
     order: int = 0
     tasks: list[str] | None = None
     model: Any = None
+    preset: str | None = None          # a learned policy's size preset (tiny | cpu | null: the paper's)
+    checkpoint: str | None = None      # learned policies: the weights evaluated (train.py writes them)
+    pretrained: str | None = None      # local weights to start from (nothing is downloaded)
+    allow_visual_mismatch: bool = False  # evaluate under other visuals than the training data's
+    net: Any = None                    # learned policies: the architecture's arguments
+    learner: Any = None                # learned policies: what train.py builds (losses, optimiser)
+    cameras: Any = None                # learned policies: the robot cameras they read
+    train: Any = None                  # learned policies: their paper's steps / batch (train.py's defaults)
 
 
 @dataclass
@@ -105,8 +113,36 @@ class RoboReelConfig:
     benchmark_tasks: str = MISSING  # comma list swept by every suite (conf/config.yaml)
     results_dir: str = "results"
     overwrite: bool = False
+    checkpoints_dir: str = "checkpoints"
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 1000
+    batch_size: int = 32
+    checkpoint_every: int = 500
+    log_every: int = 10
+    seed: int = 0
+    tasks: list[str] | None = None  # null: all ten
+    max_episodes: int | None = None  # robot episodes per task (null: all collected)
+    demo_ids: list[int] | None = None  # human videos per task (null: the whole train split, 0-79)
+    threads: int | None = None      # torch CPU threads (null: torch's default)
+    grad_clip: float | None = 1.0
+    out_dir: str = "${checkpoints_dir}/${policy.name}/${suite.train_condition}"
+    overwrite: bool = False         # true: move a checkpoint made with another config aside
+
+
+@dataclass
+class TrainAppConfig:
+    suite: SuiteConfig = field(default_factory=SuiteConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    logger: Any = None
+    checkpoints_dir: str = "checkpoints"
 
 
 def register_configs() -> None:
     """Register the schemas (idempotent; called by run.py and the tests)."""
     ConfigStore.instance().store(name="roboreel_schema", node=RoboReelConfig)
+    ConfigStore.instance().store(name="roboreel_train_schema", node=TrainAppConfig)

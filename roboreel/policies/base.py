@@ -44,6 +44,7 @@ class EnvSpec:
         device: where observations live ("cpu" or "cuda").
         control_freq: control steps per second (30).
         task: the task id; max_episode_steps: the horizon.
+        robot_uids: the robot's registered id (its visuals: ``..._lowpoly`` or the full meshes).
     """
 
     num_envs: int
@@ -56,6 +57,7 @@ class EnvSpec:
     control_freq: int
     task: str = ""
     max_episode_steps: int = 0
+    robot_uids: str = ""
 
     def action_space(self):
         """The gymnasium Box of one sub-env's action."""

@@ -1,0 +1,99 @@
+"""Vid2Robot at evaluation: the batched policy that `run.py` drives.
+
+At `reset` the shown demo's front-camera video gives P prompt frames (one at the centre
+of each of P equal segments: training drew one uniformly inside each) and their latents
+are computed once. Each `act` appends the sub-envs' current camera frames to their
+histories (the first frame repeated until S are seen, as training clamps at step 0) and
+returns the decoded chunk of C absolute joint actions, executed open loop.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import torch
+
+from baselines.vid2robot.learner import build_net
+from roboreel.policies.base import Episode, EnvSpec, Policy
+from roboreel.policies.learned import check_visuals, train_command
+from roboreel.training import checkpoint as ckpt_io
+from roboreel.training.data import prompt_indices, resize_images
+
+
+class Vid2RobotPolicy(Policy):
+    """Args:
+        checkpoint: a `train.py` checkpoint (``last.pt``); its EMA weights if it has them.
+        name, condition: the policy and training condition, to name the train command if missing.
+        allow_visual_mismatch: evaluate under other visuals than the training data's.
+        blank_cameras: feed black robot-camera frames (the check that the cameras are used).
+    """
+
+    uses_demo = True
+    observations = ("proprio", "images")
+
+    def __init__(self, checkpoint: str, name: str = "vid2robot", condition: str = "ND",
+                 allow_visual_mismatch: bool = False, blank_cameras: bool = False):
+        self.path, self.allow, self.blank = str(checkpoint), allow_visual_mismatch, blank_cameras
+        self.ckpt = ckpt_io.load(self.path, train_command(name, condition))
+        args = self.ckpt["model_args"]
+        self.cameras, self.prompt_camera = tuple(args["cameras"]), args["prompt_camera"]
+        self.net = build_net(args["net"], self.cameras, self.ckpt["tasks"], self.ckpt["stats"])
+        weights = (self.ckpt.get("ema") or {}).get("model") or self.ckpt["model"]
+        self.net.load_state_dict(weights)
+        self.net.eval().requires_grad_(False)
+        self.size = tuple(self.net.vit.vit.image_size for _ in range(2))
+        self.mismatch: list[str] = []
+
+    def setup(self, spec: EnvSpec) -> None:
+        super().setup(spec)
+        self.mismatch = check_visuals(self.ckpt["signature"], spec, self.allow, self.path)
+        self.device = torch.device("cuda" if spec.device.startswith("cuda") else "cpu")
+        self.net.to(self.device)
+        self.prompts: list = [None] * spec.num_envs
+        self.history: list = [None] * spec.num_envs
+
+    @torch.no_grad()
+    def reset(self, episodes: list[Episode], env_idx) -> None:
+        p = self.net.prompt_frames
+        frames = []
+        for ep in episodes:
+            if ep.demo is None:
+                frames.append(np.zeros((p, *self.size, 3), np.uint8))
+            else:
+                frames.append(ep.demo.frames(self.prompt_camera, prompt_indices(ep.demo.num_frames, p), size=self.size))
+        latents, _ = self.net.encode_prompt(torch.from_numpy(np.stack(frames)).to(self.device))
+        for b, i in enumerate(env_idx):
+            self.prompts[int(i)] = latents[b : b + 1]
+            self.history[int(i)] = {c: deque(maxlen=self.net.state_frames) for c in self.cameras}
+
+    @torch.no_grad()
+    def act(self, obs: dict, env_idx) -> np.ndarray:
+        for cam in self.cameras:
+            images = resize_images(np.asarray(obs["images"][cam]), self.size)
+            if self.blank:
+                images = np.zeros_like(images)
+            for b, i in enumerate(env_idx):
+                hist = self.history[int(i)][cam]
+                while len(hist) < self.net.state_frames - 1:
+                    hist.append(images[b])
+                hist.append(images[b])
+        state = [torch.from_numpy(np.stack([np.stack(self.history[int(i)][c]) for i in env_idx])).to(self.device)
+                 for c in self.cameras]
+        state_lat, _ = self.net.encode_state(state)
+        prompt_lat = torch.cat([self.prompts[int(i)] for i in env_idx])
+        proprio = self.net.normalise_proprio(torch.as_tensor(np.asarray(obs["proprio"]), device=self.device))
+        logits = self.net.action_logits(prompt_lat, state_lat, proprio)
+        return self.net.decode(logits).cpu().numpy().astype(np.float32)
+
+    def episode_info(self, env_idx) -> list[dict]:
+        info = {"blank_cameras": True} if self.blank else {}
+        return [dict(info) for _ in env_idx]
+
+    def provenance(self) -> dict:
+        out = dict(checkpoint_sha256=self.ckpt["sha256"], checkpoint_step=int(self.ckpt["step"]),
+                   preset=self.ckpt.get("preset"), weights=self.ckpt.get("weights", "random init"),
+                   data_fingerprint=self.ckpt["data_fingerprint"])
+        if self.mismatch:
+            out["visual_mismatch"] = "; ".join(self.mismatch)
+        return out

@@ -1,0 +1,50 @@
+"""What every learned policy does at evaluation: load its checkpoint, check its eyes.
+
+A checkpoint records what its training data looked like (`roboreel.training.data.
+visual_signature`: robot visuals, cameras, image size, control mode and frequency). A
+policy evaluated under anything else would see another world than it learned in, so
+`check_visuals` refuses it, naming each difference, unless ``policy.allow_visual_mismatch
+=true``: then the differences go into every record (`provenance`) and the table footnote.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from roboreel.policies.base import EnvSpec
+
+
+class VisualMismatchError(ValueError):
+    """The evaluation env renders what the policy's training data did not show."""
+
+
+def visual_differences(signature: dict, spec: EnvSpec) -> list[str]:
+    """Where the evaluation env (`spec`) differs from the training data (`signature`)."""
+    out = []
+    if spec.robot_uids and signature["robot_uids"] != spec.robot_uids:
+        out.append(f"robot visuals: trained on {signature['robot_uids']}, evaluated on {spec.robot_uids} "
+                   "(env.robot_visuals=auto picks the low-poly robot without CUDA, the full meshes with it)")
+    if list(signature["camera_size"]) != list(spec.image_size):
+        out.append(f"camera size: trained at {signature['camera_size']}, evaluated at {list(spec.image_size)} "
+                   "(set env.camera_width / env.camera_height)")
+    missing = [c for c in spec.cameras if c not in signature["cameras"]]
+    if missing:
+        out.append(f"cameras {missing} were not in the training data ({signature['cameras']})")
+    if int(signature["control_freq"]) != int(spec.control_freq):
+        out.append(f"control frequency: trained at {signature['control_freq']} Hz, evaluated at {spec.control_freq} Hz")
+    return out
+
+
+def check_visuals(signature: dict, spec: EnvSpec, allow: bool, checkpoint: str | Path) -> list[str]:
+    """The differences (empty when none); raises `VisualMismatchError` unless `allow`."""
+    diffs = visual_differences(signature, spec)
+    if diffs and not allow:
+        raise VisualMismatchError(f"{checkpoint} was trained under other visuals than this evaluation: "
+                                  + "; ".join(diffs) + ". Evaluate where it was trained, or set "
+                                  "policy.allow_visual_mismatch=true (the records and the table say so)")
+    return diffs
+
+
+def train_command(policy: str, condition: str) -> str:
+    suite = {"ND": "ND", "WD": "WD"}.get(condition, condition)
+    return f"python train.py policy={policy} suite={suite}"

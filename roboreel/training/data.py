@@ -1,0 +1,250 @@
+"""A suite's training set in memory: paired robot trajectories and human prompt videos.
+
+`TrainingSet.load` reads, for each training task, the collected robot episodes
+(`roboreel.collect`: ``trajectory.h5`` + one MP4 per camera) and the human videos of the
+train split (`roboreel.demos.DemoDataset`, ids 0-79). Frames are decoded once at the
+learner's image size and cached as ``.npy`` beside their source (memory-mapped after
+that), so a training step never decodes video.
+
+Leakage is impossible by construction: a robot episode whose seed lies in the bank range,
+or a demo id of the evaluation split, is refused (`LeakageError`), never skipped.
+
+Every sample is one robot step paired with a random training video of the same task
+(`TrainingSet.sample`): the S state frames up to step t per camera, the proprio at t,
+the C actions from t (the last one repeated past the end) and P prompt frames.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from roboreel.collect.record import episode_dirs, read_meta
+from roboreel.seeds import BANK_SEED_START, in_range
+
+CONTROL_MODE = "pd_joint_pos"
+
+
+class TrainingDataError(FileNotFoundError):
+    """Training data is missing or unusable; the message names the command that makes it."""
+
+
+class LeakageError(ValueError):
+    """A training loader was handed evaluation data (a bank seed or an eval demo id)."""
+
+
+def collect_command(task: str, condition: str, size: tuple[int, int], cameras) -> str:
+    h, w = size
+    return (f"python -m roboreel.collect task={task} distract={str(condition == 'WD').lower()} n=100 "
+            f"width={w} height={h} cameras={','.join(cameras)}")
+
+
+def resize_images(images: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(N, H, W, 3) uint8 to (N, h, w, 3) with area interpolation: the one resize that
+    training data and evaluation observations both go through."""
+    import cv2
+
+    h, w = size
+    if images.shape[1:3] == (h, w):
+        return np.ascontiguousarray(images)
+    return np.stack([cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA) for im in images])
+
+
+def prompt_indices(num_frames: int, count: int, rng: np.random.Generator | None = None) -> np.ndarray:
+    """`count` frame indices spread over a video: one per equal segment, at its centre
+    (evaluation) or uniformly inside it (training, with `rng`)."""
+    edges = np.linspace(0, num_frames, count + 1)
+    if rng is None:
+        pos = (edges[:-1] + edges[1:]) / 2
+    else:
+        pos = rng.uniform(edges[:-1], edges[1:])
+    return np.clip(pos.astype(np.int64), 0, num_frames - 1)
+
+
+def _cached(path: Path, make) -> np.ndarray:
+    """The array at `path` (memory-mapped), made by `make()` and written atomically if absent."""
+    if path.is_file():
+        try:
+            return np.load(path, mmap_mode="r")
+        except ValueError:
+            path.unlink()  # a cache from an older numpy or a torn copy: rebuilt below
+    arr = make()
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:  # a file object: np.save would append ".npy" to a name
+        np.save(f, arr)
+    os.replace(tmp, path)
+    return np.load(path, mmap_mode="r")
+
+
+@dataclass
+class RobotEpisode:
+    """One collected trajectory: T actions, T+1 proprio states and frames per camera."""
+
+    name: str
+    seed: int
+    actions: np.ndarray
+    proprio: np.ndarray
+    frames: dict[str, np.ndarray]
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+
+def load_robot_episode(folder: Path, cameras, size: tuple[int, int]) -> RobotEpisode:
+    import h5py
+
+    from roboreel.demos.dataset import decode_frames
+
+    meta = read_meta(folder)
+    if in_range(int(meta["seed"]), BANK_SEED_START):
+        raise LeakageError(f"{folder}: seed {meta['seed']} is an evaluation bank seed; "
+                           "training data must come from roboreel.collect's own seed range")
+    with h5py.File(folder / "trajectory.h5", "r") as f:
+        actions = f["traj_0/actions"][()].astype(np.float32)
+        proprio = f["traj_0/obs/proprio"][()].astype(np.float32)
+    h, w = size
+    frames = {}
+    for cam in cameras:
+        def decode(cam=cam):
+            got = decode_frames(folder / f"{cam}.mp4", set(range(len(proprio))), (meta["height"], meta["width"]))
+            if len(got) != len(proprio):
+                raise TrainingDataError(f"{folder / cam}.mp4 holds {len(got)} of {len(proprio)} frames; "
+                                        "delete the episode and collect again")
+            return resize_images(np.stack([got[i] for i in range(len(proprio))]), size)
+
+        frames[cam] = _cached(folder / f".{cam}-{h}x{w}.npy", decode)
+    return RobotEpisode(folder.name, int(meta["seed"]), actions, proprio, frames)
+
+
+def visual_signature(meta: dict) -> dict:
+    """What a policy trained on this data saw: compared with the evaluation env's at load."""
+    return dict(robot_uids=meta["robot_uids"], camera_size=[meta["width"], meta["height"]],
+                cameras=list(meta["cameras"]), control_freq=int(meta["fps"]), control_mode=CONTROL_MODE)
+
+
+@dataclass
+class TaskData:
+    """The training data of one task: robot episodes and prompt videos (demo id -> frames)."""
+
+    task: str
+    episodes: list[RobotEpisode]
+    prompts: dict[int, np.ndarray]
+    signature: dict
+    fingerprint: list = field(default_factory=list)
+
+
+def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None) -> TaskData:
+    """Robot episodes and train-split prompt videos of one task (`selection`: training.TrainingSelection)."""
+    folders = episode_dirs(selection.robot_dir)
+    if not folders:
+        raise TrainingDataError(f"no robot trajectories of {task}/{selection.condition} in {selection.robot_dir}; "
+                                f"collect them: {collect_command(task, selection.condition, (224, 224), cameras)}")
+    meta = read_meta(folders[0])
+    missing = [c for c in cameras if c not in meta["cameras"]]
+    if missing:
+        raise TrainingDataError(f"{selection.robot_dir} has cameras {meta['cameras']}, the learner reads {list(cameras)}: "
+                                f"collect into another folder with cameras={','.join(cameras)}")
+    folders = folders[:max_episodes] if max_episodes else folders
+    episodes = [load_robot_episode(f, cameras, size) for f in folders]
+    prompts = load_prompts(task, selection, prompt_camera, size)
+    fingerprint = [[task, e.name, e.seed, e.steps, float(e.actions.sum())] for e in episodes]
+    fingerprint += [[task, f"demo{i}", int(len(v))] for i, v in sorted(prompts.items())]
+    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint)
+
+
+def load_prompts(task: str, selection, camera: str, size) -> dict[int, np.ndarray]:
+    from roboreel.demos.layout import split_ids
+    from roboreel.protocol.training import open_training_demos
+
+    eval_ids = sorted(set(selection.human_ids) - set(split_ids("train")))
+    if eval_ids:
+        raise LeakageError(f"training demos of {task} include evaluation ids {eval_ids}; only 0-79 train")
+    demos = open_training_demos(selection, task, cameras=(camera,))
+    h, w = size
+    out = {}
+    for demo in demos:
+        out[demo.demo_id] = _cached(demo.path / f".{camera}-{h}x{w}.npy",
+                                    lambda d=demo: d.frames(camera, range(d.num_frames), size=size))
+    return out
+
+
+class TrainingSet:
+    """The training data of several tasks, and the samples a learner draws from it.
+
+    Attributes:
+        tasks: task ids, in the order of their `task_index`.
+        signature: the visual signature shared by every task's robot data.
+        stats: per-dimension action min / max and proprio mean / std (float32 arrays).
+        fingerprint: sha256 of what was loaded (episodes, seeds, lengths, actions, demos).
+    """
+
+    def __init__(self, data: list[TaskData]):
+        self.data, self.tasks = data, [d.task for d in data]
+        sigs = {json.dumps(d.signature, sort_keys=True) for d in data}
+        if len(sigs) > 1:
+            raise TrainingDataError(f"the tasks' robot data were recorded differently: {sorted(sigs)}")
+        self.signature = data[0].signature
+        acts = np.concatenate([e.actions for d in data for e in d.episodes])
+        props = np.concatenate([e.proprio for d in data for e in d.episodes])
+        self.stats = dict(action_min=acts.min(0), action_max=acts.max(0),
+                          proprio_mean=props.mean(0), proprio_std=props.std(0) + 1e-6)
+        blob = json.dumps([d.fingerprint for d in data]).encode()
+        self.fingerprint = hashlib.sha256(blob).hexdigest()
+        # Every (task, episode, step) with equal weight: long tasks give more samples.
+        self._index = np.array([(k, j, t) for k, d in enumerate(data) for j, e in enumerate(d.episodes)
+                                for t in range(e.steps)], dtype=np.int64)
+
+    @classmethod
+    def load(cls, suite, tasks, data_root, cameras, size, prompt_camera="front", max_episodes=None,
+             demo_ids=None):
+        """`demo_ids` narrows the human videos (a stand-in set); an eval id is still refused."""
+        from dataclasses import replace
+
+        from roboreel.protocol.training import training_selection
+
+        def selection(task):
+            sel = training_selection(suite, task, data_root)
+            return replace(sel, human_ids=tuple(int(i) for i in demo_ids)) if demo_ids else sel
+
+        return cls([load_task(t, selection(t), tuple(cameras), tuple(size), prompt_camera, max_episodes)
+                    for t in tasks])
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def summary(self) -> dict:
+        return {d.task: dict(episodes=len(d.episodes), steps=int(sum(e.steps for e in d.episodes)),
+                             prompts=len(d.prompts)) for d in self.data}
+
+    def sample(self, rng: np.random.Generator, batch: int, state_frames: int, chunk: int,
+               prompt_frames: int, robot_video_frames: int = 0) -> dict:
+        """A batch of numpy arrays (see the module docstring); `robot_video_frames` > 0 adds
+        that many frames spread over each sample's whole robot episode (front camera)."""
+        picks = self._index[rng.integers(0, len(self._index), size=batch)]
+        out: dict = {"task_index": picks[:, 0].copy(), "state": {}, "prompt": [], "robot_video": []}
+        cams = list(self.data[0].episodes[0].frames)
+        states = {c: [] for c in cams}
+        proprio, actions = [], []
+        for k, j, t in picks:
+            d = self.data[k]
+            ep = d.episodes[j]
+            hist = np.clip(np.arange(t - state_frames + 1, t + 1), 0, None)
+            for c in cams:
+                states[c].append(ep.frames[c][hist])
+            proprio.append(ep.proprio[t])
+            actions.append(ep.actions[np.clip(np.arange(t, t + chunk), None, ep.steps - 1)])
+            video = d.prompts[list(d.prompts)[rng.integers(0, len(d.prompts))]]
+            out["prompt"].append(video[prompt_indices(len(video), prompt_frames, rng)])
+            if robot_video_frames:
+                out["robot_video"].append(ep.frames[cams[0]][prompt_indices(len(ep.proprio), robot_video_frames, rng)])
+        out["state"] = {c: np.stack(v) for c, v in states.items()}
+        out["proprio"], out["actions"] = np.stack(proprio), np.stack(actions)
+        out["prompt"] = np.stack(out["prompt"])
+        out["robot_video"] = np.stack(out["robot_video"]) if robot_video_frames else None
+        return out

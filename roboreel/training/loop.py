@@ -1,0 +1,185 @@
+"""The one training loop every learned baseline uses (`python train.py policy=... suite=...`).
+
+A baseline brings a *learner* (`policy.learner`, built with `_target_`), which knows its
+model and losses; this loop owns everything else: the training set, seeding, the
+optimiser step, EMA, logging, and checkpoints that make a killed run resumable to the
+same losses (see `roboreel.training.checkpoint`).
+
+The learner contract:
+
+* ``cameras``, ``image_size`` (h, w), ``prompt_camera``: what `TrainingSet.load` decodes;
+* ``build_model(stats, tasks) -> nn.Module`` (loads ``policy.pretrained`` itself);
+* ``batch(data, rng, batch_size) -> dict`` of numpy arrays (the only use of `rng`);
+* ``loss(model, batch) -> (scalar tensor, {name: float})``;
+* ``optimizer(model, steps) -> (torch optimiser, LR scheduler)``;
+* ``ema_power``: None, or the power of the EMA warm-up (LeRobot's diffusion schedule);
+* ``model_args() -> dict``: what `build_model` needs again at evaluation.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from roboreel.training.checkpoint import LAST, load, rng_state, save_atomic, set_rng_state
+from roboreel.training.data import TrainingSet
+from roboreel.training.loggers import plot_loss
+
+log = logging.getLogger("roboreel.train")
+# Keys that may change between a run and its resumption without changing what is trained.
+RESUMABLE_KEYS = ("steps", "checkpoint_every", "log_every", "threads", "overwrite", "out_dir")
+
+
+class EMA:
+    """Exponential moving average of a model's weights, with the warm-up of diffusers'
+    EMAModel: decay = 1 - (1 + step) ** -power, capped at `max_decay`."""
+
+    def __init__(self, model: torch.nn.Module, power: float = 0.75, max_decay: float = 0.9999):
+        import copy
+
+        self.model = copy.deepcopy(model).eval().requires_grad_(False)
+        self.power, self.max_decay, self.step = power, max_decay, 0
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        self.step += 1
+        decay = min(self.max_decay, 1 - (1 + self.step) ** -self.power)
+        for e, p in zip(self.model.parameters(), model.parameters(), strict=True):
+            e.lerp_(p.detach(), 1 - decay)
+        for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
+            e.copy_(b)
+
+    def state_dict(self) -> dict:
+        return dict(model=self.model.state_dict(), step=self.step)
+
+    def load_state_dict(self, state: dict) -> None:
+        self.model.load_state_dict(state["model"])
+        self.step = state["step"]
+
+
+def train_command(cfg: DictConfig) -> str:
+    return f"python train.py policy={cfg.policy.name} suite={cfg.suite.name}"
+
+
+def tasks_of(cfg: DictConfig) -> list[str]:
+    from roboreel.tasks import TASKS
+
+    tasks = list(cfg.train.tasks) if cfg.train.tasks else TASKS.names()
+    for t in tasks:
+        TASKS.get(t)  # an unknown task fails here, naming the known ones
+    return tasks
+
+
+def comparable(config: dict) -> dict:
+    """The part of a resolved config that must match for a run to resume another."""
+    train = {k: v for k, v in config["train"].items() if k not in RESUMABLE_KEYS}
+    return dict(policy=config["policy"], train=train, suite=config["suite"]["train_condition"])
+
+
+class Trainer:
+    """One training run: `run()` trains to `train.steps`, resuming from ``last.pt`` if present."""
+
+    def __init__(self, cfg: DictConfig):
+        from roboreel.protocol.worker import build
+
+        self.cfg, self.out = cfg, Path(cfg.train.out_dir).expanduser()
+        if cfg.train.threads:
+            torch.set_num_threads(int(cfg.train.threads))
+        self.config = OmegaConf.to_container(cfg, resolve=True)
+        self.learner = build(cfg.policy.learner)
+        self.tasks = tasks_of(cfg)
+        self.data = TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras,
+                                     self.learner.image_size, self.learner.prompt_camera, cfg.train.max_episodes,
+                                     cfg.train.demo_ids)
+        log.info("training set %s: %s (fingerprint %s)", cfg.suite.train_condition, self.data.summary(),
+                 self.data.fingerprint[:12])
+        torch.manual_seed(cfg.train.seed)
+        self.rng = np.random.default_rng(cfg.train.seed)
+        self.model = self.learner.build_model(self.data.stats, self.tasks)
+        self.opt, self.sched = self.learner.optimizer(self.model, int(cfg.train.steps))
+        power = getattr(self.learner, "ema_power", None)
+        self.ema = EMA(self.model, power) if power else None
+        self.step = 0
+        self.logger = build(cfg.logger, out_dir=str(self.out))
+
+    def resume(self) -> None:
+        """Take up ``last.pt`` if a run with this config left one (another config: refused)."""
+        for stale in self.out.glob(f".{LAST}.*.tmp"):
+            stale.unlink()  # a write that a kill interrupted: never read
+        path = self.out / LAST
+        if not path.is_file():
+            return
+        ckpt = load(path)
+        if comparable(ckpt["config"]) != comparable(self.config) or ckpt["data_fingerprint"] != self.data.fingerprint:
+            if not self.cfg.train.overwrite:
+                raise ValueError(f"{path} was trained with another config or training set; use another "
+                                 "train.out_dir=..., or train.overwrite=true to move it aside")
+            shutil.move(str(path), str(path.with_suffix(f".{int(time.time())}.bak")))
+            return
+        self.model.load_state_dict(ckpt["model"])
+        self.opt.load_state_dict(ckpt["optimizer"])
+        self.sched.load_state_dict(ckpt["scheduler"])
+        if self.ema is not None:
+            self.ema.load_state_dict(ckpt["ema"])
+        set_rng_state(ckpt["rng"], self.rng)
+        self.step = int(ckpt["step"])
+        log.info("resumed %s at step %d", path, self.step)
+
+    def checkpoint(self) -> Path:
+        return save_atomic(dict(
+            model=self.model.state_dict(), optimizer=self.opt.state_dict(), scheduler=self.sched.state_dict(),
+            ema=self.ema.state_dict() if self.ema else None, step=self.step, rng=rng_state(self.rng),
+            config=self.config, data_fingerprint=self.data.fingerprint, stats=self.data.stats,
+            signature=self.data.signature, tasks=self.tasks, model_args=self.learner.model_args(),
+            policy=self.cfg.policy.name, preset=self.cfg.policy.get("preset"),
+            weights=getattr(self.learner, "weights_note", "random init"),
+            data_summary=self.data.summary()), self.out / LAST)
+
+    def train_step(self) -> dict:
+        self.model.train()
+        batch = self.learner.batch(self.data, self.rng, int(self.cfg.train.batch_size))
+        loss, metrics = self.learner.loss(self.model, batch)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.cfg.train.grad_clip:
+            torch.nn.utils.clip_grad_norm_(self.model.parameters(), float(self.cfg.train.grad_clip))
+        self.opt.step()
+        self.sched.step()
+        if self.ema is not None:
+            self.ema.update(self.model)
+        return dict(loss=float(loss.detach()), lr=self.sched.get_last_lr()[0], **metrics)
+
+    def run(self) -> Path:
+        self.resume()
+        steps, every = int(self.cfg.train.steps), int(self.cfg.train.checkpoint_every)
+        self.logger.start(self.config, self.step)
+        start, first = time.perf_counter(), self.step
+        while self.step < steps:
+            metrics = self.train_step()
+            self.step += 1
+            if self.step % int(self.cfg.train.log_every) == 0 or self.step == steps:
+                rate = (self.step - first) / (time.perf_counter() - start)
+                self.logger.log(self.step, dict(metrics, steps_per_s=rate))
+                log.info("step %d/%d loss %.4f (%.2f steps/s)", self.step, steps, metrics["loss"], rate)
+            if self.step % every == 0 or self.step == steps:
+                self.checkpoint()
+        if not (self.out / LAST).is_file():
+            self.checkpoint()  # steps=0, or resumed at the end: still one checkpoint to evaluate
+        self.logger.finish()
+        plot_loss(self.out)
+        return self.out / LAST
+
+
+def train(cfg: DictConfig) -> Path:
+    """Train `cfg.policy` on `cfg.suite`'s training set; the path of the final checkpoint."""
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    path = Trainer(cfg).run()
+    print(f"checkpoint: {path}\nevaluate it: python run.py -m suite={cfg.suite.name} policy={cfg.policy.name}")
+    return path

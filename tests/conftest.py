@@ -41,3 +41,63 @@ def run_py(*args: str, cwd: Path = REPO, timeout: int = 600, env: dict | None = 
     full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
     return subprocess.run([sys.executable, str(REPO / "run.py"), *args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout, env=full_env)
+
+
+@pytest.fixture(scope="session")
+def standin_data(tmp_path_factory):
+    """A tiny training set, built once a session: 2 pick_cube ND robot trajectories (front and
+    hand at 64x64) and human videos 0-1 (train) and 80-81 (eval) at 64x64, front camera only."""
+    from roboreel.collect import collect
+    from roboreel.demos.synth import synthesize
+
+    root = tmp_path_factory.mktemp("standin")
+    collect("pick_cube", n=2, width=64, height=64, cameras=("front", "hand"),
+            out=root / "robot" / "pick_cube" / "ND", log=None)
+    synthesize(root / "human", "pick_cube", "ND", [0, 1, 80, 81], width=64, height=64, cameras=("front",),
+               depth=False, log=None)
+    return root
+
+
+def train_overrides(root, checkpoints, *extra: str) -> list[str]:
+    """train.py overrides for the tiny Vid2Robot on `standin_data`."""
+    return ["policy=vid2robot_tiny", "suite=ND", "train.tasks=[pick_cube]", "train.demo_ids=[0,1]",
+            f"data.root={root}", f"checkpoints_dir={checkpoints}", "logger=none", "train.threads=1", *extra]
+
+
+def eval_overrides(root, checkpoints, results, *extra: str) -> list[str]:
+    """run.py overrides evaluating that policy where its data was recorded (64x64 cameras)."""
+    return ["suite=ND", "task=pick_cube", "policy=vid2robot_tiny", f"checkpoints_dir={checkpoints}",
+            f"data.root={root}", "env.camera_width=64", "env.camera_height=64", "demos.synth.width=64",
+            "demos.synth.height=64", "demos.synth.cameras=[front]", "demos.synth.depth=false",
+            f"results_dir={results}", "eval.progress_bar=false", *extra]
+
+
+@pytest.fixture(scope="session")
+def compose_train():
+    """Compose conf/train.yaml (what train.py runs) with overrides."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from roboreel.config import register_configs
+
+    register_configs()
+
+    def _compose(*overrides: str):
+        GlobalHydra.instance().clear()
+        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+            return hydra_compose("train", overrides=list(overrides))
+
+    return _compose
+
+
+@pytest.fixture(scope="session")
+def tiny_vid2robot(standin_data, compose_train, tmp_path_factory):
+    """The tiny Vid2Robot trained 30 steps on `standin_data`: (data root, checkpoints dir, trainer)."""
+    from roboreel.training.loop import Trainer
+
+    ckpts = tmp_path_factory.mktemp("checkpoints")
+    trainer = Trainer(compose_train(*train_overrides(standin_data, ckpts, "train.steps=30",
+                                                      "train.checkpoint_every=10")))
+    trainer.run()
+    return standin_data, ckpts, trainer

@@ -88,6 +88,7 @@ class Vid2RobotLearner:
         lr, warmup_steps, min_lr, weight_decay: AdamW with linear warm-up, cosine to min_lr.
         augment_shift: DrQ random shift in pixels (0: none).
         aux_batch: samples of each batch the three auxiliary losses use (None: all).
+        prompts_per_task: distinct prompt clips per task in a batch (None: one per sample).
         pretrained: a local torchvision ViT state dict to start the image encoder from.
     """
 
@@ -96,11 +97,13 @@ class Vid2RobotLearner:
 
     def __init__(self, net: dict, cameras=("front", "hand"), lr: float = 3e-4, warmup_steps: int = 2000,
                  min_lr: float = 1e-6, weight_decay: float = 0.05, augment_shift: int = 0,
-                 aux_batch: int | None = None, pretrained: str | None = None):
+                 aux_batch: int | None = None, prompts_per_task: int | None = None,
+                 pretrained: str | None = None):
         self.net, self.cameras = dict(net), tuple(cameras)
         self.image_size = (int(net["image_size"]), int(net["image_size"]))
         self.lr, self.warmup, self.min_lr, self.wd = lr, warmup_steps, min_lr, weight_decay
         self.shift, self.aux_batch, self.pretrained = augment_shift, aux_batch, pretrained
+        self.prompts_per_task = prompts_per_task
         self.weights_note = "random init"
 
     def model_args(self) -> dict:
@@ -115,17 +118,19 @@ class Vid2RobotLearner:
     def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
         n = self.net
         return data.sample(rng, batch_size, n["state_frames"], n["chunk"], n["prompt_frames"],
-                           robot_video_frames=n["prompt_frames"])
+                           robot_video_frames=n["prompt_frames"], prompts_per_task=self.prompts_per_task)
 
     def optimizer(self, model, steps: int):
         opt = torch.optim.AdamW(model.parameters(), lr=self.lr, weight_decay=self.wd)
         return opt, torch.optim.lr_scheduler.LambdaLR(opt, warmup_cosine(self.warmup, steps, self.lr, self.min_lr))
 
     def loss(self, model: Vid2RobotNet, batch: dict) -> tuple[torch.Tensor, dict]:
-        t = {k: torch.from_numpy(np.asarray(batch[k])) for k in ("prompt", "proprio", "actions", "task_index")}
+        t = {k: torch.from_numpy(np.asarray(batch[k]))
+             for k in ("prompt", "prompt_index", "proprio", "actions", "task_index")}
         prompt = random_shift(t["prompt"], self.shift)
         state = [random_shift(torch.from_numpy(np.asarray(batch["state"][c])), self.shift) for c in self.cameras]
-        prompt_lat, prompt_emb = model.encode_prompt(prompt)
+        clip_lat, clip_emb = model.encode_prompt(prompt)  # one pass per distinct clip
+        prompt_lat, prompt_emb = clip_lat[t["prompt_index"]], clip_emb[t["prompt_index"]]
         state_lat, _ = model.encode_state(state)
         logits = model.action_logits(prompt_lat, state_lat, model.normalise_proprio(t["proprio"]))
         target = discretize(t["actions"], model.action_min, model.action_max, model.bins)
@@ -141,8 +146,8 @@ class Vid2RobotLearner:
         loss = (l_act + l_tcc + l_vv + l_vt) / 4
         with torch.no_grad():
             acc = (logits.argmax(-1) == target).float().mean()
-        return loss, dict(loss_action=float(l_act), loss_tcc=float(l_tcc), loss_video=float(l_vv),
-                          loss_text=float(l_vt), bin_accuracy=float(acc))
+        parts = dict(loss_action=l_act, loss_tcc=l_tcc, loss_video=l_vv, loss_text=l_vt, bin_accuracy=acc)
+        return loss, {k: float(v.detach()) for k, v in parts.items()}
 
 
 def build_net(net: dict, cameras, tasks, stats: dict) -> Vid2RobotNet:

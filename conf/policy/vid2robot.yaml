@@ -44,6 +44,7 @@ learner:
   weight_decay: 0.05
   augment_shift: 0
   aux_batch: null
+  prompts_per_task: null   # distinct prompt clips per task in a batch (null: one per sample, the paper)
   pretrained: ${policy.pretrained}
 train:                       # what train.py uses for this policy (conf/train/default.yaml otherwise)
   steps: 50000

@@ -1,5 +1,9 @@
 # Vid2Robot small enough to train on two CPU cores in under an hour: the learning check
-# (python train.py policy=vid2robot_cpu suite=ND train.tasks=[pick_cube]).
+# (python train.py policy=vid2robot_cpu suite=ND train.tasks=[pick_cube]). Measured here
+# (scripts/bench_train.py): a patch-8, 192-wide, 3-layer ViT at batch 64 costs ~20 s a step
+# on these two cores (576 images a batch), so 15k steps would take days; this preset keeps
+# the architecture and cuts the image tokens (patch 16 at 64x64: 16 a frame), the width and
+# the images per batch (4 distinct prompt clips, auxiliary losses on 8 samples).
 defaults:
   - vid2robot
   - _self_
@@ -8,16 +12,16 @@ display_name: Vid2Robot (cpu preset)
 preset: cpu
 net:
   image_size: 64
-  patch_size: 8
-  vit_layers: 3
-  vit_heads: 3
-  vit_width: 192
-  vit_mlp: 384
+  patch_size: 16
+  vit_layers: 2
+  vit_heads: 2
+  vit_width: 128
+  vit_mlp: 256
   resampler_layers: 1
   num_latents: 16
-  resampler_heads: 3
+  resampler_heads: 2
   resampler_dim_head: 64
-  model_dim: 192
+  model_dim: 128
   encoder_layers: 2
   decoder_layers: 2
   heads: 4
@@ -28,7 +32,8 @@ net:
 learner:
   warmup_steps: 500
   augment_shift: 4
-  aux_batch: 16
+  aux_batch: 8
+  prompts_per_task: 4
 train:
-  steps: 15000
-  batch_size: 64
+  steps: 4500               # 1.35 steps/s measured here on 2 threads: 56 minutes
+  batch_size: 32

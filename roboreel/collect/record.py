@@ -151,7 +151,32 @@ def record_episode(env, solver, seed: int, folder: Path, cameras: Sequence[str])
         rec.close()
         for video in videos.values():
             video.close()
+    if result["success"]:
+        portable_reset_kwargs(folder / f"{TRAJECTORY}.json")
     return result
+
+
+def portable_reset_kwargs(json_path: Path) -> bool:
+    """Make a trajectory.json replayable by ManiSkill's own tools; True if it changed.
+
+    RecordEpisode stores the exact-restore option (`reset_to_env_states`) in the JSON as
+    nested lists, and `mani_skill.trajectory.replay_trajectory` hands it back to
+    `set_sim_state`, which wants tensors ("'list' object has no attribute 'shape'"). The
+    same state is row 0 of the HDF5's ``env_states``, which the replay restores itself
+    (and our readers use), so the option is dropped and the episode says where it went.
+    """
+    doc = json.loads(json_path.read_text())
+    changed = False
+    for episode in doc.get("episodes", []):
+        options = episode.get("reset_kwargs", {}).get("options", {})
+        if options.pop("reset_to_env_states", None) is not None:
+            episode["start_state"] = "env_states row 0 of the trajectory's HDF5"
+            changed = True
+    if changed:
+        tmp = json_path.with_name(f".{json_path.name}.tmp")
+        tmp.write_text(json.dumps(doc, indent=2))
+        os.replace(tmp, json_path)
+    return changed
 
 
 def first_seed(distract: bool) -> int:

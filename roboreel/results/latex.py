@@ -222,6 +222,22 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
         notes.append(STAND_IN_NOTE)
     if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():
         notes.append(LOWPOLY_NOTE)
+    notes += _learned_notes(evaluated)
+    return notes
+
+
+def _learned_notes(evaluated: pd.DataFrame) -> list[str]:
+    """One note per learned row whose size or weights are not the paper's."""
+    notes = []
+    for name, rows in evaluated.groupby("display_name", sort=False):
+        preset = next((p for p in rows.get("preset", []) if p), None)
+        weights = next((w for w in rows.get("weights", []) if w), None)
+        parts = [f"the {escape_latex(str(preset))} preset, not the paper's size"] if preset else []
+        if weights:
+            parts.append(f"trained here from {escape_latex(str(weights))}" if weights == "random init"
+                         else f"weights: {escape_latex(str(weights))}")
+        if parts:
+            notes.append(f"{escape_latex(str(name))}: " + "; ".join(parts) + ".")
     return notes
 
 

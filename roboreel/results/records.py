@@ -39,6 +39,7 @@ RECORD_COLUMNS = (
     "family",
     "order",
     "preset",
+    "weights",
     "criterion",
     "demo_mode",
     "config_hash",
@@ -124,12 +125,23 @@ def _record_row(record: dict, path: Path, number: int) -> dict:
         "family": rec.family,
         "order": rec.order,
         "preset": rec.preset,
+        "weights": _weights(versions),
         "criterion": rec.criterion,
         "demo_mode": rec.demo_mode,
         "config_hash": rec.config_hash,
         "sim_backend": rec.sim_backend,
         "line": number,
     }
+
+
+def _weights(versions: dict) -> str | None:
+    """A learned policy's weights as its records state them (start point, visual mismatch)."""
+    if "policy_checkpoint_sha256" not in versions:
+        return None
+    text = str(versions.get("policy_weights", "random init"))
+    if versions.get("policy_visual_mismatch"):
+        text += f"; evaluated under other visuals than its data ({versions['policy_visual_mismatch']})"
+    return text
 
 
 def _read_file(path: Path) -> list[dict]:
@@ -188,7 +200,7 @@ def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -
     rows = [row for path in record_files(Path(results_dir), labels) for row in _read_file(path)]
     frame = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
     frame = frame.astype({"run": "int64", "rollout": "Int64", "success": "bool", "line": "int64"})
-    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "criterion",
+    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "weights", "criterion",
                    "demo_mode", "config_hash", "sim_backend"):
         frame[column] = frame[column].astype(object).where(frame[column].notna(), None)
     _refuse_duplicates(frame)

@@ -52,6 +52,8 @@ STAT_COLUMNS = (
     "robot_visuals",
     "criterion",
     "demo_mode",
+    "preset",
+    "weights",
 )
 CHANCE_POLICY, ALPHA = "random", 0.05
 
@@ -164,6 +166,8 @@ def _cell_row(
     row["incomplete"] = stats.incomplete if not cell.empty else ""
     row["n_stand_in"] = int(cell["demo_stand_in"].map(lambda v: v is True).sum())
     row["robot_visuals"] = ",".join(visuals)
+    row["preset"] = _one(cell, "preset")
+    row["weights"] = _one(cell, "weights")
     row["criterion"], row["demo_mode"] = _one(cell, "criterion"), _one(cell, "demo_mode")
     return row
 

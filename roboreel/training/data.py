@@ -223,11 +223,19 @@ class TrainingSet:
                              prompts=len(d.prompts)) for d in self.data}
 
     def sample(self, rng: np.random.Generator, batch: int, state_frames: int, chunk: int,
-               prompt_frames: int, robot_video_frames: int = 0) -> dict:
-        """A batch of numpy arrays (see the module docstring); `robot_video_frames` > 0 adds
-        that many frames spread over each sample's whole robot episode (front camera)."""
+               prompt_frames: int, robot_video_frames: int = 0, prompts_per_task: int | None = None) -> dict:
+        """A batch of numpy arrays (see the module docstring).
+
+        `robot_video_frames` > 0 adds that many frames spread over each sample's whole robot
+        episode (front camera). With `prompts_per_task`, the batch holds at most that many
+        prompt clips per task (``prompt`` (K, P, ...)) and ``prompt_index`` (B,) says which
+        clip each sample is paired with: still a random video of its task, but the image
+        encoder sees K clips, not B (what makes a CPU preset affordable).
+        """
         picks = self._index[rng.integers(0, len(self._index), size=batch)]
         out: dict = {"task_index": picks[:, 0].copy(), "state": {}, "prompt": [], "robot_video": []}
+        clips: dict[int, list[int]] = {}
+        prompt_index = []
         cams = list(self.data[0].episodes[0].frames)
         states = {c: [] for c in cams}
         proprio, actions = [], []
@@ -239,12 +247,18 @@ class TrainingSet:
                 states[c].append(ep.frames[c][hist])
             proprio.append(ep.proprio[t])
             actions.append(ep.actions[np.clip(np.arange(t, t + chunk), None, ep.steps - 1)])
-            video = d.prompts[list(d.prompts)[rng.integers(0, len(d.prompts))]]
-            out["prompt"].append(video[prompt_indices(len(video), prompt_frames, rng)])
+            own = clips.setdefault(int(k), [])
+            if prompts_per_task is None or len(own) < prompts_per_task:
+                video = d.prompts[list(d.prompts)[rng.integers(0, len(d.prompts))]]
+                own.append(len(out["prompt"]))
+                out["prompt"].append(video[prompt_indices(len(video), prompt_frames, rng)])
+                prompt_index.append(own[-1])
+            else:
+                prompt_index.append(own[rng.integers(0, len(own))])
             if robot_video_frames:
                 out["robot_video"].append(ep.frames[cams[0]][prompt_indices(len(ep.proprio), robot_video_frames, rng)])
         out["state"] = {c: np.stack(v) for c, v in states.items()}
         out["proprio"], out["actions"] = np.stack(proprio), np.stack(actions)
-        out["prompt"] = np.stack(out["prompt"])
+        out["prompt"], out["prompt_index"] = np.stack(out["prompt"]), np.asarray(prompt_index)
         out["robot_video"] = np.stack(out["robot_video"]) if robot_video_frames else None
         return out

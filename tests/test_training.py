@@ -1,0 +1,146 @@
+"""train.py and the learned baselines: data guards, kill-and-resume, reload, evaluation through run.py."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+import roboreel
+from roboreel.training import CheckpointError, LeakageError, TrainingDataError
+from roboreel.training.loggers import read_metrics
+from tests.conftest import REPO, eval_overrides, train_overrides
+
+
+def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
+    _, _, trainer = tiny_vid2robot
+    data = trainer.data
+    assert data.summary()["pick_cube"]["episodes"] == 2 and data.summary()["pick_cube"]["prompts"] == 2
+    batch = data.sample(np.random.default_rng(0), 6, state_frames=2, chunk=4, prompt_frames=3,
+                        robot_video_frames=3, prompts_per_task=2)
+    assert batch["state"]["front"].shape == (6, 2, 32, 32, 3) and batch["state"]["hand"].shape == (6, 2, 32, 32, 3)
+    assert batch["prompt"].shape == (2, 3, 32, 32, 3) and set(batch["prompt_index"]) <= {0, 1}
+    assert batch["actions"].shape == (6, 4, 8) and batch["proprio"].shape == (6, 36)
+    assert data.signature == dict(robot_uids="roboreel_panda_lowpoly", camera_size=[64, 64],
+                                  cameras=["front", "hand"], control_freq=30, control_mode="pd_joint_pos")
+    # The actions are what was recorded: chunk k of step t is action t + k (the last repeated).
+    ep = data.data[0].episodes[0]
+    assert np.all(ep.actions >= data.stats["action_min"]) and np.all(ep.actions <= data.stats["action_max"])
+
+
+def test_loaders_refuse_evaluation_data_and_name_the_fix(standin_data, compose_train, tmp_path):
+    from roboreel.training.data import TrainingSet
+
+    cfg = compose_train(*train_overrides(standin_data, tmp_path))
+    with pytest.raises(LeakageError, match="evaluation ids"):
+        TrainingSet.load(cfg.suite, ["pick_cube"], standin_data, ("front", "hand"), (32, 32), demo_ids=[0, 80])
+    # A robot episode started from a bank seed is refused, not skipped.
+    root = tmp_path / "leaky"
+    shutil.copytree(standin_data / "robot", root / "robot")
+    meta = root / "robot/pick_cube/ND/episode_000000/meta.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "seed": 1_000_003}))
+    with pytest.raises(LeakageError, match="bank seed"):
+        TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (32, 32), demo_ids=[0])
+    with pytest.raises(TrainingDataError, match="python -m roboreel.collect task=open_lid"):
+        TrainingSet.load(cfg.suite, ["open_lid"], standin_data, ("front", "hand"), (32, 32), demo_ids=[0])
+
+
+def _train_cmd(root, ckpts, *extra):
+    return [sys.executable, str(REPO / "train.py"), *train_overrides(root, ckpts, *extra)]
+
+
+def test_sigkilled_training_resumes_to_the_same_losses(tiny_vid2robot, tmp_path):
+    """Killed mid-run (SIGKILL), a run resumes from its last checkpoint and logs the losses of
+    the uninterrupted run (tiny_vid2robot: 30 steps, a checkpoint every 10)."""
+    root, _, trainer = tiny_vid2robot
+    reference = {r["step"]: r["loss"] for r in read_metrics(trainer.out)}
+    args = ("train.steps=30", "train.checkpoint_every=10", "train.log_every=1")
+    proc = subprocess.Popen(_train_cmd(root, tmp_path, *args),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out = tmp_path / "vid2robot_tiny" / "ND"
+    deadline = time.time() + 300
+    while time.time() < deadline and not any(r["step"] >= 14 for r in read_metrics(out)):
+        assert proc.poll() is None, "training ended before it could be killed"
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed_at = max(r["step"] for r in read_metrics(out))
+    assert 14 <= killed_at < 30 and torch.load(out / "last.pt", weights_only=False)["step"] in (10, 20)
+    done = subprocess.run(_train_cmd(root, tmp_path, *args), capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    resumed = {r["step"]: r["loss"] for r in read_metrics(out)}
+    assert resumed[30] == pytest.approx(reference[30], abs=1e-6)
+    assert resumed[20] == pytest.approx(reference[20], abs=1e-6)
+
+
+def test_a_torn_or_missing_checkpoint_is_never_loaded(tiny_vid2robot, tmp_path):
+    from baselines.vid2robot.policy import Vid2RobotPolicy
+    from roboreel.training.checkpoint import load
+
+    with pytest.raises(CheckpointError, match="python train.py policy=vid2robot_tiny suite=ND"):
+        Vid2RobotPolicy(str(tmp_path / "none.pt"), name="vid2robot_tiny")
+    _, ckpts, _ = tiny_vid2robot
+    torn = tmp_path / "last.pt"
+    torn.write_bytes((ckpts / "vid2robot_tiny/ND/last.pt").read_bytes()[:5000])
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        load(torn)
+
+
+def test_reloaded_policy_acts_as_the_trained_model(tiny_vid2robot):
+    """The checkpoint, loaded by the evaluation policy, gives the trained model's logits on a fixed batch."""
+    from baselines.vid2robot.policy import Vid2RobotPolicy
+
+    _, ckpts, trainer = tiny_vid2robot
+    batch = trainer.learner.batch(trainer.data, np.random.default_rng(7), 4)
+    policy = Vid2RobotPolicy(str(ckpts / "vid2robot_tiny/ND/last.pt"), name="vid2robot_tiny")
+
+    def logits(net):
+        net.eval()
+        with torch.no_grad():
+            lat, _ = net.encode_prompt(torch.from_numpy(batch["prompt"]))
+            state, _ = net.encode_state([torch.from_numpy(batch["state"][c]) for c in ("front", "hand")])
+            return net.action_logits(lat[torch.from_numpy(batch["prompt_index"])], state,
+                                     net.normalise_proprio(torch.from_numpy(batch["proprio"])))
+
+    assert torch.equal(logits(trainer.model), logits(policy.net))
+    assert policy.provenance()["checkpoint_step"] == 30 and len(policy.provenance()["checkpoint_sha256"]) == 64
+
+
+def test_other_visuals_are_refused_unless_allowed(tiny_vid2robot):
+    from baselines.vid2robot.policy import Vid2RobotPolicy
+    from roboreel.policies.base import EnvSpec
+    from roboreel.policies.learned import VisualMismatchError
+
+    _, ckpts, _ = tiny_vid2robot
+    spec = EnvSpec(1, -np.ones(8), np.ones(8), 36, ("front", "hand"), (224, 224), "cpu", 30,
+                   robot_uids="roboreel_panda")
+    with pytest.raises(VisualMismatchError, match="camera size.*robot visuals|robot visuals.*camera size"):
+        Vid2RobotPolicy(str(ckpts / "vid2robot_tiny/ND/last.pt")).setup(spec)
+    allowed = Vid2RobotPolicy(str(ckpts / "vid2robot_tiny/ND/last.pt"), allow_visual_mismatch=True)
+    allowed.setup(spec)
+    assert "camera size" in allowed.provenance()["visual_mismatch"]
+
+
+def test_two_rollout_cell_through_run_py_writes_records_and_a_table(tiny_vid2robot, compose, tmp_path):
+    root, ckpts, _ = tiny_vid2robot
+    for run in (0,):
+        cfg = compose(*eval_overrides(root, ckpts, tmp_path, "eval.rollouts=2", f"eval.run={run}",
+                                      "task.max_episode_steps=40"))
+        roboreel.run(cfg)
+    recs = [json.loads(x) for x in (tmp_path / "ND/vid2robot_tiny/pick_cube/run0.jsonl").read_text().splitlines()]
+    assert len(recs) == 2 and all(r["error"] is None and r["steps"] == 40 for r in recs)
+    assert recs[0]["versions"]["policy_preset"] == "tiny" and recs[0]["family"] == "implicit"
+    assert recs[0]["versions"]["policy_checkpoint_step"] == 30 and recs[0]["demo_id"] == 80
+    from roboreel.results import aggregate_results
+
+    frame = aggregate_results(tmp_path, expected_runs=1, expected_rollouts=2, charts=False)["ND"]
+    assert list(frame["policy"]) == ["vid2robot_tiny"] and list(frame["family"]) == ["implicit"]
+    assert "smoke" in (tmp_path / "ND/table.tex").read_text()

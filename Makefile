@@ -25,4 +25,4 @@ bench: setup
 	$(PY) scripts/bench_runner.py
 
 lint: setup
-	.venv/bin/ruff check roboreel tests scripts run.py
+	.venv/bin/ruff check roboreel baselines tests scripts run.py train.py

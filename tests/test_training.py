@@ -143,4 +143,41 @@ def test_two_rollout_cell_through_run_py_writes_records_and_a_table(tiny_vid2rob
 
     frame = aggregate_results(tmp_path, expected_runs=1, expected_rollouts=2, charts=False)["ND"]
     assert list(frame["policy"]) == ["vid2robot_tiny"] and list(frame["family"]) == ["implicit"]
-    assert "smoke" in (tmp_path / "ND/table.tex").read_text()
+    tex = (tmp_path / "ND/table.tex").read_text()
+    assert "Smoke table: 1 run of 2 rollouts" in tex and "Vid2Robot (tiny preset): the tiny preset" in tex
+
+
+def test_vid2robot_state_is_per_sub_env(tiny_vid2robot, compose):
+    """Batched over two sub-envs, what sub-env 0 does never depends on the video sub-env 1 is shown."""
+    from baselines.vid2robot.policy import Vid2RobotPolicy
+    from roboreel.demos.dataset import DemoDataset
+    from roboreel.policies.base import Episode
+    from roboreel.protocol.cell import RolloutSpec
+    from roboreel.protocol.rollout import RolloutLoop
+    from roboreel.protocol.simenvs import CPUEnvs
+    from roboreel.protocol.worker import build, build_env
+
+    root, ckpts, _ = tiny_vid2robot
+    cfg = compose(*eval_overrides(root, ckpts, "/tmp/unused", "task.max_episode_steps=12"))
+    cams = ("front", "hand")
+    envs = CPUEnvs([build_env(cfg, cams), build_env(cfg, cams)], cams)
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    demos = DemoDataset(root / "human", "pick_cube", "ND", split=[0, 1, 80])
+    specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
+
+    def sub_env0(other_demo: int):
+        policy = Vid2RobotPolicy(str(ckpts / "vid2robot_tiny/ND/last.pt"), name="vid2robot_tiny")
+        spec = envs.spec("pick_cube", 12)
+        policy.setup(spec)
+
+        def episode(s, i):
+            return Episode(task="pick_cube", description="", demo=demos[0 if s.rollout == 0 else other_demo],
+                           action_space=spec.action_space(), seed=bank.entry(s.bank_entry).seed)
+
+        return dict(RolloutLoop(envs, policy, bank.entry, episode).run(specs))[specs[0]]
+
+    try:
+        a, b = sub_env0(1), sub_env0(80)
+    finally:
+        envs.close()
+    assert a.error is None and a.action_sha256 == b.action_sha256 and a.final_state_sha256 == b.final_state_sha256

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from baselines.vid2robot.learner import build_net
-from roboreel.policies.base import Episode, EnvSpec, Policy
+from roboreel.policies.base import EnvSpec, Episode, Policy
 from roboreel.policies.learned import check_visuals, train_command
 from roboreel.training import checkpoint as ckpt_io
 from roboreel.training.data import prompt_indices, resize_images

@@ -32,9 +32,9 @@ def replay(args: list[str]) -> None:
     """ManiSkill's replay_trajectory on a collected HDF5, after registering the tasks."""
     from pathlib import Path
 
-    import roboreel.tasks  # noqa: F401  (registers the RoboReel envs with gymnasium)
     from mani_skill.trajectory import replay_trajectory
 
+    import roboreel.tasks  # noqa: F401  (registers the RoboReel envs with gymnasium)
     from roboreel.collect.record import portable_reset_kwargs
 
     paths = [a for a in args if a.endswith(".h5")]

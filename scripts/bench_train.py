@@ -49,6 +49,7 @@ def fake_batch(net: dict, cameras, batch: int, rng: np.random.Generator, tasks: 
 
 def fake_stats() -> dict:
     return dict(action_min=-np.ones(8, np.float32), action_max=np.ones(8, np.float32),
+                delta_min=-np.ones(8, np.float32) / 10, delta_max=np.ones(8, np.float32) / 10,
                 proprio_mean=np.zeros(36, np.float32), proprio_std=np.ones(36, np.float32))
 
 

@@ -181,3 +181,19 @@ def test_vid2robot_state_is_per_sub_env(tiny_vid2robot, compose):
     finally:
         envs.close()
     assert a.error is None and a.action_sha256 == b.action_sha256 and a.final_state_sha256 == b.final_state_sha256
+
+
+def test_relative_bins_decode_to_the_absolute_action(tiny_vid2robot):
+    """With `relative`, bins hold action - current joints; decoding adds the joints back."""
+    from baselines.vid2robot.learner import build_net, discretize
+
+    _, _, trainer = tiny_vid2robot
+    net = build_net(dict(trainer.learner.net, relative=True), ("front", "hand"), ["pick_cube"], trainer.data.stats)
+    batch = trainer.learner.batch(trainer.data, np.random.default_rng(3), 5)
+    proprio, actions = torch.from_numpy(batch["proprio"]), torch.from_numpy(batch["actions"])
+    k = discretize(actions - net.action_reference(proprio)[:, None], net.bin_low, net.bin_high, net.bins)
+    logits = torch.nn.functional.one_hot(k, net.bins).float()
+    half_bin = (net.bin_high - net.bin_low) / (net.bins - 1) / 2
+    assert torch.all((net.decode(logits, proprio) - actions).abs() <= half_bin + 1e-5)
+    absolute = torch.from_numpy(trainer.data.stats["action_max"] - trainer.data.stats["action_min"]) / 510
+    assert torch.all(half_bin[:7] < absolute[:7])  # finer than absolute bins on every arm joint

@@ -133,7 +133,8 @@ class Vid2RobotLearner:
         prompt_lat, prompt_emb = clip_lat[t["prompt_index"]], clip_emb[t["prompt_index"]]
         state_lat, _ = model.encode_state(state)
         logits = model.action_logits(prompt_lat, state_lat, model.normalise_proprio(t["proprio"]))
-        target = discretize(t["actions"], model.action_min, model.action_max, model.bins)
+        ref = model.action_reference(t["proprio"])
+        target = discretize(t["actions"] - ref[:, None], model.bin_low, model.bin_high, model.bins)
         l_act = F.cross_entropy(logits.flatten(0, 2), target.flatten())
         k = self.aux_batch or len(prompt)
         robot = model.frame_embeddings(model.frame_tokens(random_shift(torch.from_numpy(batch["robot_video"][:k]), self.shift)))
@@ -153,6 +154,8 @@ class Vid2RobotLearner:
 def build_net(net: dict, cameras, tasks, stats: dict) -> Vid2RobotNet:
     """The network with its normalisation statistics as buffers (saved with the weights)."""
     model = Vid2RobotNet(**net, num_cameras=len(cameras), num_tasks=len(tasks))
-    for name in ("action_min", "action_max", "proprio_mean", "proprio_std"):
-        model.register_buffer(name, torch.as_tensor(np.asarray(stats[name]), dtype=torch.float32))
+    low, high = ("delta_min", "delta_max") if model.relative else ("action_min", "action_max")
+    for name, key in (("bin_low", low), ("bin_high", high), ("proprio_mean", "proprio_mean"),
+                      ("proprio_std", "proprio_std")):
+        model.register_buffer(name, torch.as_tensor(np.asarray(stats[key]), dtype=torch.float32))
     return model

@@ -106,8 +106,9 @@ class Vid2RobotNet(nn.Module):
                  resampler_dim_head: int, model_dim: int, encoder_layers: int, decoder_layers: int, heads: int,
                  prompt_frames: int, state_frames: int, num_cameras: int, chunk: int, bins: int,
                  num_tasks: int, embed_dim: int = 128, action_dim: int = 8, proprio_dim: int = 36,
-                 use_proprio: bool = True, grad_checkpointing: bool = False):
+                 use_proprio: bool = True, relative: bool = False, grad_checkpointing: bool = False):
         super().__init__()
+        self.relative = relative
         self.prompt_frames, self.state_frames, self.num_cameras = prompt_frames, state_frames, num_cameras
         self.chunk, self.bins, self.action_dim, self.use_proprio = chunk, bins, action_dim, use_proprio
         self.vit = ViTTokens(image_size, patch_size, vit_layers, vit_heads, vit_width, vit_mlp, grad_checkpointing)
@@ -161,7 +162,17 @@ class Vid2RobotNet(nn.Module):
         """Standardised with the training data's statistics (buffers set by `learner.build_net`)."""
         return (proprio.float() - self.proprio_mean) / self.proprio_std
 
-    def decode(self, logits: torch.Tensor) -> torch.Tensor:
-        """(B, C, action_dim, bins) -> (B, C, action_dim) absolute actions at the argmax bins' centres."""
+    def action_reference(self, proprio: torch.Tensor) -> torch.Tensor:
+        """(B, 8) what the bins are measured from: zero (absolute bins), or with `relative`
+        the arm's current joint positions (the gripper stays absolute)."""
+        ref = torch.zeros(len(proprio), self.action_dim, device=proprio.device)
+        if self.relative:
+            ref[:, :7] = proprio[:, :7].float()
+        return ref
+
+    def decode(self, logits: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
+        """(B, C, action_dim, bins) -> (B, C, action_dim) absolute joint targets at the argmax
+        bins' centres; `proprio` is the raw (B, 36) state the chunk was predicted from."""
         k = logits.argmax(-1).float()
-        return self.action_min + k / (self.bins - 1) * (self.action_max - self.action_min)
+        binned = self.bin_low + k / (self.bins - 1) * (self.bin_high - self.bin_low)
+        return binned + self.action_reference(proprio)[:, None]

@@ -82,9 +82,9 @@ class Vid2RobotPolicy(Policy):
                  for c in self.cameras]
         state_lat, _ = self.net.encode_state(state)
         prompt_lat = torch.cat([self.prompts[int(i)] for i in env_idx])
-        proprio = self.net.normalise_proprio(torch.as_tensor(np.asarray(obs["proprio"]), device=self.device))
-        logits = self.net.action_logits(prompt_lat, state_lat, proprio)
-        return self.net.decode(logits).cpu().numpy().astype(np.float32)
+        proprio = torch.as_tensor(np.asarray(obs["proprio"]), device=self.device)
+        logits = self.net.action_logits(prompt_lat, state_lat, self.net.normalise_proprio(proprio))
+        return self.net.decode(logits, proprio).cpu().numpy().astype(np.float32)
 
     def episode_info(self, env_idx) -> list[dict]:
         info = {"blank_cameras": True} if self.blank else {}

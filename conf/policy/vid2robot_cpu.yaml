@@ -28,6 +28,11 @@ net:
   prompt_frames: 4
   state_frames: 2
   embed_dim: 64
+  # The first learning check (absolute bins, results/learning_check) ended barely better
+  # than holding still (0.018 vs 0.027 rad teacher-forced): the 256 bins of the absolute
+  # range are coarse next to a step's motion. Binning action - current joints instead
+  # spends them on the motion itself; the executed action is still absolute pd_joint_pos.
+  relative: true
   grad_checkpointing: false
 learner:
   warmup_steps: 500

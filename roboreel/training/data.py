@@ -128,6 +128,23 @@ def visual_signature(meta: dict) -> dict:
                 cameras=list(meta["cameras"]), control_freq=int(meta["fps"]), control_mode=CONTROL_MODE)
 
 
+MAX_CHUNK = 8  # the longest action chunk the relative-action range is measured for
+
+
+def action_reference(proprio: np.ndarray) -> np.ndarray:
+    """What a relative action is measured from: the arm's joint positions (gripper: 0)."""
+    ref = np.zeros((*proprio.shape[:-1], 8), np.float32)
+    ref[..., :7] = proprio[..., :7]
+    return ref
+
+
+def relative_actions(ep: RobotEpisode) -> np.ndarray:
+    """Every action up to MAX_CHUNK steps ahead, minus the reference at the step it is predicted from."""
+    t = np.arange(ep.steps)
+    ahead = [ep.actions[np.clip(t + k, None, ep.steps - 1)] - action_reference(ep.proprio[t]) for k in range(MAX_CHUNK)]
+    return np.concatenate(ahead)
+
+
 @dataclass
 class TaskData:
     """The training data of one task: robot episodes and prompt videos (demo id -> frames)."""
@@ -192,7 +209,9 @@ class TrainingSet:
         self.signature = data[0].signature
         acts = np.concatenate([e.actions for d in data for e in d.episodes])
         props = np.concatenate([e.proprio for d in data for e in d.episodes])
+        deltas = np.concatenate([relative_actions(e) for d in data for e in d.episodes])
         self.stats = dict(action_min=acts.min(0), action_max=acts.max(0),
+                          delta_min=deltas.min(0), delta_max=deltas.max(0),
                           proprio_mean=props.mean(0), proprio_std=props.std(0) + 1e-6)
         blob = json.dumps([d.fingerprint for d in data]).encode()
         self.fingerprint = hashlib.sha256(blob).hexdigest()

@@ -21,6 +21,16 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
     cfg = compose(f"policy={policy}")
     assert cfg.policy.name == policy
     assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference"}
+    if cfg.policy.get("checkpoint"):  # a learned policy: built only from weights train.py wrote
+        from roboreel.protocol.worker import build
+        from roboreel.training import CheckpointError
+
+        owner = cfg.policy.checkpoint.split("/")[-3]  # the policy whose training writes it
+        missing = compose(f"policy={policy}", "checkpoints_dir=/nonexistent")
+        with pytest.raises(CheckpointError, match=f"python train.py policy={owner} suite=ND"):
+            build(missing.policy.model)
+        assert hasattr(build(cfg.policy.learner), "loss")
+        return
     model = instantiate(cfg.policy.model)
     assert hasattr(model, "act") and hasattr(model, "cameras")
 

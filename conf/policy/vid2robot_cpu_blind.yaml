@@ -8,3 +8,4 @@ display_name: Vid2Robot (cpu preset, blank cameras)
 checkpoint: ${checkpoints_dir}/vid2robot_cpu/${suite.train_condition}/last.pt
 model:
   blank_cameras: true
+  name: vid2robot_cpu         # whose train.py command a missing checkpoint names

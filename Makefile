@@ -4,6 +4,7 @@ PY := .venv/bin/python
 export XDG_RUNTIME_DIR ?= /tmp/roboreel-xdg
 export MS_SKIP_ASSET_DOWNLOAD_PROMPT := 1
 export PYTHONUNBUFFERED := 1
+export HF_HUB_OFFLINE := 1   # nothing is downloaded from a model hub: weights come from policy.pretrained
 
 .PHONY: setup run test test-all bench lint
 

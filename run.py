@@ -4,11 +4,15 @@
     python run.py suite=ND policy=oracle eval.run=1            # one run, one job
 """
 
-import hydra
-from omegaconf import DictConfig
+import os
 
-import roboreel
-from roboreel.config import register_configs
+os.environ.setdefault("HF_HUB_OFFLINE", "1")  # nothing is downloaded: weights come from policy.pretrained
+
+import hydra  # noqa: E402
+from omegaconf import DictConfig  # noqa: E402
+
+import roboreel  # noqa: E402
+from roboreel.config import register_configs  # noqa: E402
 
 register_configs()
 

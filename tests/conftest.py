@@ -13,9 +13,8 @@ os.makedirs(os.environ["XDG_RUNTIME_DIR"], exist_ok=True)
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
 
 
-@pytest.fixture
-def compose():
-    """Compose the real config (conf/config.yaml) with overrides, as `run.py` would."""
+def _composer(config_name: str):
+    """A function composing conf/<config_name>.yaml with overrides, as run.py / train.py would."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
@@ -27,9 +26,17 @@ def compose():
     def _compose(*overrides: str, hydra_config: bool = False):
         GlobalHydra.instance().clear()
         with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            return hydra_compose("config", overrides=list(overrides), return_hydra_config=hydra_config)
+            return hydra_compose(config_name, overrides=list(overrides), return_hydra_config=hydra_config)
 
-    yield _compose
+    return _compose
+
+
+@pytest.fixture
+def compose():
+    """Compose the real config (conf/config.yaml) with overrides, as `run.py` would."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    yield _composer("config")
     GlobalHydra.instance().clear()
 
 
@@ -75,20 +82,7 @@ def eval_overrides(root, checkpoints, results, *extra: str) -> list[str]:
 @pytest.fixture(scope="session")
 def compose_train():
     """Compose conf/train.yaml (what train.py runs) with overrides."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from roboreel.config import register_configs
-
-    register_configs()
-
-    def _compose(*overrides: str):
-        GlobalHydra.instance().clear()
-        with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-            return hydra_compose("train", overrides=list(overrides))
-
-    return _compose
+    return _composer("train")
 
 
 @pytest.fixture(scope="session")

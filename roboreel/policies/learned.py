@@ -46,5 +46,5 @@ def check_visuals(signature: dict, spec: EnvSpec, allow: bool, checkpoint: str |
 
 
 def train_command(policy: str, condition: str) -> str:
-    suite = {"ND": "ND", "WD": "WD"}.get(condition, condition)
-    return f"python train.py policy={policy} suite={suite}"
+    """The command that writes `policy`'s checkpoint for a training condition (ND or WD, a suite name)."""
+    return f"python train.py policy={policy} suite={condition}"

@@ -19,7 +19,6 @@ The learner contract:
 from __future__ import annotations
 
 import logging
-import os
 import shutil
 import time
 from pathlib import Path
@@ -62,10 +61,6 @@ class EMA:
     def load_state_dict(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])
         self.step = state["step"]
-
-
-def train_command(cfg: DictConfig) -> str:
-    return f"python train.py policy={cfg.policy.name} suite={cfg.suite.name}"
 
 
 def tasks_of(cfg: DictConfig) -> list[str]:
@@ -179,7 +174,6 @@ class Trainer:
 
 def train(cfg: DictConfig) -> Path:
     """Train `cfg.policy` on `cfg.suite`'s training set; the path of the final checkpoint."""
-    os.environ.setdefault("HF_HUB_OFFLINE", "1")
     path = Trainer(cfg).run()
     print(f"checkpoint: {path}\nevaluate it: python run.py -m suite={cfg.suite.name} policy={cfg.policy.name}")
     return path

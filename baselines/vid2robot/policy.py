@@ -4,7 +4,9 @@ At `reset` the shown demo's front-camera video gives P prompt frames (one at the
 of each of P equal segments: training drew one uniformly inside each) and their latents
 are computed once. Each `act` appends the sub-envs' current camera frames to their
 histories (the first frame repeated until S are seen, as training clamps at step 0) and
-returns the decoded chunk of C absolute joint actions, executed open loop.
+returns the decoded chunk of C absolute joint actions, executed open loop. So the history
+holds one frame per executed chunk (steps t, t-C, ...), which is how training samples it
+(`state_stride` = C): consecutive frames there would show the policy another motion.
 """
 
 from __future__ import annotations

@@ -130,6 +130,7 @@ class TrainConfig:
     grad_clip: float | None = 1.0
     out_dir: str = "${checkpoints_dir}/${policy.name}/${suite.train_condition}"
     overwrite: bool = False         # true: move a checkpoint made with another config aside
+    device: str = "auto"            # auto (cuda when available) | cpu | cuda
 
 
 @dataclass

@@ -50,3 +50,35 @@ def test_robot_data_statistics_sit_beside_the_papers(standin_data, tmp_path):
     md = write_stats(standin_data, tmp_path).read_text()
     row = next(line for line in md.splitlines() if line.startswith("| pick_cube | ND |"))
     assert "| 2 |" in row and "| 139 | 14 |" in row and "64x64" in row
+
+
+def test_robot_depth_is_recorded_and_a_depth_learner_refuses_data_without_it(standin_data, compose_train, tmp_path):
+    """collect(depth=True) writes each camera's depth as the demos do (uint16 mm, one per
+    frame); a learner that reads depth is refused depth-less data, naming the collect command."""
+    import shutil
+
+    import pytest
+
+    from roboreel.collect.record import read_meta
+    from roboreel.training import TrainingDataError
+    from roboreel.training.data import TrainingSet
+    from tests.conftest import train_overrides
+
+    episode = standin_data / "robot/pick_cube/ND/episode_000000"
+    with np.load(episode / "front_depth.npz") as z:
+        depth = z["depth"]
+    steps = read_meta(episode)["steps"]
+    assert read_meta(episode)["depth"] is True and depth.dtype == np.uint16 and depth.shape == (steps + 1, 64, 64)
+    assert 300 < np.median(depth) < 3000  # millimetres of a tabletop scene
+    cfg = compose_train(*train_overrides(standin_data, tmp_path))
+    data = TrainingSet.load(cfg.suite, ["pick_cube"], standin_data, ("front",), (32, 32), demo_ids=[0],
+                            depth_cameras=("front",))
+    ep = data.data[0].episodes[0]
+    assert ep.depth["front"].shape == (steps + 1, 32, 32) and data.data[0].prompt_depth[0].ndim == 3
+    root = tmp_path / "nodepth"
+    shutil.copytree(standin_data / "robot", root / "robot")
+    shutil.copytree(standin_data / "human", root / "human")
+    for meta in (root / "robot/pick_cube/ND").glob("episode_*/meta.json"):
+        meta.write_text(json.dumps({**json.loads(meta.read_text()), "depth": False}))
+    with pytest.raises(TrainingDataError, match="collected without depth.*depth=true"):
+        TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front",), (32, 32), demo_ids=[0], depth_cameras=("front",))

@@ -48,7 +48,7 @@ def tcc_loss(u: torch.Tensor, v: torch.Tensor, temperature: float = 0.1) -> torc
     alpha = torch.softmax(-torch.cdist(u, v).pow(2) / temperature, dim=-1)
     nn_v = alpha @ v
     beta = -torch.cdist(nn_v, u).pow(2) / temperature
-    target = torch.arange(u.shape[1]).expand(len(u), -1)
+    target = torch.arange(u.shape[1], device=u.device).expand(len(u), -1)
     return F.cross_entropy(beta.flatten(0, 1), target.flatten())
 
 
@@ -118,17 +118,22 @@ class Vid2RobotLearner:
     def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
         n = self.net
         return data.sample(rng, batch_size, n["state_frames"], n["chunk"], n["prompt_frames"],
-                           robot_video_frames=n["prompt_frames"], prompts_per_task=self.prompts_per_task)
+                           robot_video_frames=n["prompt_frames"], prompts_per_task=self.prompts_per_task,
+                           state_stride=n["chunk"])  # the policy sees a frame once per executed chunk
 
     def optimizer(self, model, steps: int):
         opt = torch.optim.AdamW(model.parameters(), lr=self.lr, weight_decay=self.wd)
         return opt, torch.optim.lr_scheduler.LambdaLR(opt, warmup_cosine(self.warmup, steps, self.lr, self.min_lr))
 
     def loss(self, model: Vid2RobotNet, batch: dict) -> tuple[torch.Tensor, dict]:
-        t = {k: torch.from_numpy(np.asarray(batch[k]))
-             for k in ("prompt", "prompt_index", "proprio", "actions", "task_index")}
+        dev = model.queries.device
+
+        def tensor(x):
+            return torch.from_numpy(np.asarray(x)).to(dev)
+
+        t = {k: tensor(batch[k]) for k in ("prompt", "prompt_index", "proprio", "actions", "task_index")}
         prompt = random_shift(t["prompt"], self.shift)
-        state = [random_shift(torch.from_numpy(np.asarray(batch["state"][c])), self.shift) for c in self.cameras]
+        state = [random_shift(tensor(batch["state"][c]), self.shift) for c in self.cameras]
         clip_lat, clip_emb = model.encode_prompt(prompt)  # one pass per distinct clip
         prompt_lat, prompt_emb = clip_lat[t["prompt_index"]], clip_emb[t["prompt_index"]]
         state_lat, _ = model.encode_state(state)
@@ -137,12 +142,12 @@ class Vid2RobotLearner:
         target = discretize(t["actions"] - ref[:, None], model.bin_low, model.bin_high, model.bins)
         l_act = F.cross_entropy(logits.flatten(0, 2), target.flatten())
         k = self.aux_batch or len(prompt)
-        robot = model.frame_embeddings(model.frame_tokens(random_shift(torch.from_numpy(batch["robot_video"][:k]), self.shift)))
+        robot = model.frame_embeddings(model.frame_tokens(random_shift(tensor(batch["robot_video"][:k]), self.shift)))
         p_emb, task = prompt_emb[:k], t["task_index"][:k]
         l_tcc = tcc_loss(p_emb, robot)
         same = task[:, None] == task[None, :]
         l_vv = sigmoid_loss(p_emb.mean(1), robot.mean(1), same, model.logit_scale[0], model.logit_bias[0])
-        own = task[:, None] == torch.arange(model.task_text.num_embeddings)[None]
+        own = task[:, None] == torch.arange(model.task_text.num_embeddings, device=dev)[None]
         l_vt = sigmoid_loss(p_emb.mean(1), model.task_text.weight, own, model.logit_scale[1], model.logit_bias[1])
         loss = (l_act + l_tcc + l_vv + l_vt) / 4
         with torch.no_grad():

@@ -11,3 +11,5 @@ threads: null              # torch CPU threads (null: torch's default)
 grad_clip: 1.0
 out_dir: ${checkpoints_dir}/${policy.name}/${suite.train_condition}
 overwrite: false           # true: move a checkpoint trained with another config aside
+device: auto               # auto: cuda when available, else cpu (CUDA RNG is not checkpointed:
+                           # a resumed CUDA run matches the uninterrupted one only on the CPU)

@@ -20,7 +20,9 @@ On-disk format of a collected folder::
                           (seed and the settled start state, so replay is exact)
         <cam>.mp4         front, hand, left, overhead, right: T+1 frames at 30 fps
                           (frame t is the observation before action t)
-        meta.json         task, condition, seed, steps, cameras, size, seconds
+        <cam>_depth.npz   with depth=true: key "depth", (T+1, H, W) uint16 millimetres
+                          (the demos' format; UniSkill's skill encoder reads it)
+        meta.json         task, condition, seed, steps, cameras, size, depth, seconds
     rejected.jsonl        seeds the oracle failed on (one JSON line each)
 
 The images live only in the MP4s: in the HDF5 they would take about 0.5 GB per

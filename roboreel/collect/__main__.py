@@ -1,7 +1,7 @@
 """Paired robot data from the command line.
 
     python -m roboreel.collect task=pick_cube distract=false n=100 [width=512 height=512] [out=<dir>]
-                               [cameras=front,hand]
+                               [cameras=front,hand] [depth=true]
         records successful oracle trajectories (resumable: run it again to go on).
     python -m roboreel.collect export <collected dir> <lerobot root> [repo_id=roboreel/<task>-<cond>]
         writes them into a new local LeRobot dataset (needs the optional lerobot extra).
@@ -19,7 +19,7 @@ import sys
 from roboreel.cli import parse_key_values
 
 COLLECT_KEYS = {"task": str, "distract": "bool", "n": int, "width": int, "height": int, "out": str,
-                "max_attempts": int, "cameras": lambda v: tuple(c for c in v.split(",") if c)}
+                "max_attempts": int, "depth": "bool", "cameras": lambda v: tuple(c for c in v.split(",") if c)}
 EXPORT_KEYS = {"repo_id": str}
 
 

@@ -76,6 +76,22 @@ def import_lerobot_dataset():
     return LeRobotDataset
 
 
+def import_diffusion_policy():
+    """LeRobot's `DiffusionPolicy` and `DiffusionConfig` (UniSkill's downstream policy), on demand.
+
+    Raises:
+        ImportError: LeRobot (the optional ``lerobot`` extra) is not installed.
+    """
+    prepare_torchvision()
+    try:
+        from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+        from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+    except ImportError as exc:
+        raise ImportError(f"this policy is LeRobot's DiffusionPolicy, from the optional lerobot extra: "
+                          f"{LEROBOT_INSTALL} ({type(exc).__name__}: {exc})") from exc
+    return DiffusionPolicy, DiffusionConfig
+
+
 def video_backend() -> str:
     """LeRobot's decoder to use: torchcodec when it loads, else pyav.
 

@@ -74,9 +74,10 @@ class FrameTap(gym.Wrapper):
         videos: camera -> open `roboreel.demos.writer.VideoStream`.
     """
 
-    def __init__(self, env: gym.Env, videos: dict):
+    def __init__(self, env: gym.Env, videos: dict, depth: bool = False):
         super().__init__(env)
         self.videos = videos
+        self.depth: dict[str, list] | None = {cam: [] for cam in videos} if depth else None
         self.prev_action = np.zeros(8, dtype=np.float32)
 
     def reset(self, **kwargs):
@@ -95,21 +96,32 @@ class FrameTap(gym.Wrapper):
     def _tap(self, obs: dict) -> dict:
         for cam, video in self.videos.items():
             video.add(obs["sensor_data"][f"{cam}_camera"]["rgb"][0].cpu().numpy())
+            if self.depth is not None:  # ManiSkill's depth: int16 millimetres along the optical axis
+                mm = obs["sensor_data"][f"{cam}_camera"]["depth"][0, ..., 0].cpu().numpy()
+                self.depth[cam].append(np.clip(mm, 0, None).astype(np.uint16))
         out = {k: v for k, v in obs.items() if k != "sensor_data"}
         proprio = proprio_state(self.env.unwrapped.agent, self.prev_action)
         out["proprio"] = torch.from_numpy(proprio)[None]
         return out
 
+    def write_depth(self, folder: Path) -> None:
+        """Each camera's depth stack, as the demos store it: ``<cam>_depth.npz``, uint16 mm."""
+        from roboreel.demos.layout import depth_name
+
+        for cam, frames in (self.depth or {}).items():
+            np.savez_compressed(folder / depth_name(cam), depth=np.stack(frames))
+
     def close(self) -> None:
         """Deliberately a no-op (see the class docstring)."""
 
 
-def make_collect_env(task: str, distract: bool, width: int, height: int, cameras: Sequence[str]):
-    """The task env rendering `cameras` in RGB at width x height."""
+def make_collect_env(task: str, distract: bool, width: int, height: int, cameras: Sequence[str],
+                     depth: bool = False):
+    """The task env rendering `cameras` in RGB (and depth) at width x height."""
     from roboreel.tasks import make_env
 
     return make_env(task, cameras=cameras, camera_width=width, camera_height=height,
-                    distract=distract, obs_mode="rgb")
+                    distract=distract, obs_mode="rgb+depth" if depth else "rgb")
 
 
 def settled_start(env, seed: int):
@@ -121,7 +133,7 @@ def settled_start(env, seed: int):
     return snapshot(env, seed)
 
 
-def record_episode(env, solver, seed: int, folder: Path, cameras: Sequence[str]) -> dict:
+def record_episode(env, solver, seed: int, folder: Path, cameras: Sequence[str], depth: bool = False) -> dict:
     """One attempt: the oracle from seed's settled start, recorded into `folder`.
 
     Returns:
@@ -137,7 +149,8 @@ def record_episode(env, solver, seed: int, folder: Path, cameras: Sequence[str])
     w, h = env.unwrapped.camera_size
     codec = pick_codec()
     videos = {cam: VideoStream(folder / f"{cam}.mp4", w, h, FPS, codec, crf=18) for cam in cameras}
-    rec = RecordEpisode(FrameTap(env, videos), str(folder), trajectory_name=TRAJECTORY,
+    tap = FrameTap(env, videos, depth)
+    rec = RecordEpisode(tap, str(folder), trajectory_name=TRAJECTORY,
                         save_video=False, save_on_reset=False, source_type="motionplanning",
                         source_desc=f"roboreel oracle ({env.unwrapped.TASK_ID}), full plan")
     try:
@@ -153,6 +166,7 @@ def record_episode(env, solver, seed: int, folder: Path, cameras: Sequence[str])
             video.close()
     if result["success"]:
         portable_reset_kwargs(folder / f"{TRAJECTORY}.json")
+        tap.write_depth(folder)
     return result
 
 
@@ -203,7 +217,7 @@ def check_settings(out: Path, settings: dict) -> None:
     episodes = episode_dirs(out)
     if not episodes:
         return
-    meta = read_meta(episodes[0])
+    meta = {"depth": False, **read_meta(episodes[0])}  # folders from before depth had none
     differ = {k: (meta.get(k), v) for k, v in settings.items() if meta.get(k) != v}
     if differ:
         found = ", ".join(f"{k}={a} (asked {b})" for k, (a, b) in differ.items())
@@ -234,7 +248,8 @@ def reject(out: Path, seed: int, reason: str | None) -> None:
 
 def collect(task: str, distract: bool = False, n: int = 100, width: int = 512, height: int = 512,
             out: str | Path | None = None, cameras: Sequence[str] = CAMERAS,
-            max_attempts: int | None = None, log: Callable[[str], None] | None = print) -> Path:
+            max_attempts: int | None = None, log: Callable[[str], None] | None = print,
+            depth: bool = False) -> Path:
     """Grow the collected folder of (task, condition) to `n` successful trajectories.
 
     Args:
@@ -246,6 +261,7 @@ def collect(task: str, distract: bool = False, n: int = 100, width: int = 512, h
         cameras: cameras to write an MP4 for.
         max_attempts: seeds to try in this call at most (default 5 n).
         log: where the one line per episode goes (None: silent).
+        depth: also write each camera's depth (``<cam>_depth.npz``, uint16 mm, as the demos).
 
     Returns:
         The folder.
@@ -261,7 +277,7 @@ def collect(task: str, distract: bool = False, n: int = 100, width: int = 512, h
     out = Path(out).expanduser() if out else default_out_dir(task, distract)
     out.mkdir(parents=True, exist_ok=True)
     settings = dict(task=task, condition=condition_of(distract), width=width, height=height,
-                    cameras=list(cameras), fps=FPS)
+                    cameras=list(cameras), fps=FPS, depth=bool(depth))
     check_settings(out, settings)
     clear_stale(out)
     have, index, seed = resume_point(out, distract)
@@ -271,7 +287,7 @@ def collect(task: str, distract: bool = False, n: int = 100, width: int = 512, h
         return out
     log(f"{where}: {have} of {n} on disk, resuming at seed {seed} -> {out}")
     solver = SOLVERS.get(task)  # fails early, naming the tasks that have an oracle
-    env = make_collect_env(task, distract, width, height, cameras)
+    env = make_collect_env(task, distract, width, height, cameras, depth)
     try:
         attempts, limit = 0, max_attempts or 5 * n
         while have < n and attempts < limit:
@@ -292,7 +308,7 @@ def _attempt(env, solver, seed: int, out: Path, index: int, settings: dict, log,
     from roboreel.tasks.base import LayoutError
 
     try:
-        result = record_episode(env, solver, seed, tmp, settings["cameras"])
+        result = record_episode(env, solver, seed, tmp, settings["cameras"], settings["depth"])
     except LayoutError as exc:  # no valid layout for this seed: rejected like an unsolved one
         result = dict(success=False, reason=f"layout: {exc}")
     except BaseException:

@@ -38,10 +38,10 @@ class LeakageError(ValueError):
     """A training loader was handed evaluation data (a bank seed or an eval demo id)."""
 
 
-def collect_command(task: str, condition: str, size: tuple[int, int], cameras) -> str:
+def collect_command(task: str, condition: str, size: tuple[int, int], cameras, depth: bool = False) -> str:
     h, w = size
     return (f"python -m roboreel.collect task={task} distract={str(condition == 'WD').lower()} n=100 "
-            f"width={w} height={h} cameras={','.join(cameras)}")
+            f"width={w} height={h} cameras={','.join(cameras)}" + (" depth=true" if depth else ""))
 
 
 def resize_images(images: np.ndarray, size: tuple[int, int]) -> np.ndarray:
@@ -53,6 +53,16 @@ def resize_images(images: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     if images.shape[1:3] == (h, w):
         return np.ascontiguousarray(images)
     return np.stack([cv2.resize(im, (w, h), interpolation=cv2.INTER_AREA) for im in images])
+
+
+def resize_depth(depth: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(N, H, W) metres to (N, h, w), nearest (averaging would invent depth across edges)."""
+    import cv2
+
+    h, w = size
+    if depth.shape[1:3] == (h, w):
+        return np.ascontiguousarray(depth, dtype=np.float32)
+    return np.stack([cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST) for d in depth.astype(np.float32)])
 
 
 def prompt_indices(num_frames: int, count: int, rng: np.random.Generator | None = None) -> np.ndarray:
@@ -90,13 +100,30 @@ class RobotEpisode:
     actions: np.ndarray
     proprio: np.ndarray
     frames: dict[str, np.ndarray]
+    depth: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> (T+1, h, w) metres
 
     @property
     def steps(self) -> int:
         return len(self.actions)
 
 
-def load_robot_episode(folder: Path, cameras, size: tuple[int, int]) -> RobotEpisode:
+def load_robot_depth(folder: Path, meta: dict, cameras, size) -> dict[str, np.ndarray]:
+    """Each camera's recorded depth at `size` (cached beside it), for a learner that reads depth."""
+    from roboreel.demos.layout import depth_name
+
+    if not meta.get("depth"):
+        raise TrainingDataError(f"{folder} was collected without depth, which this learner reads; collect "
+                                f"into another folder: {collect_command(meta['task'], meta['condition'], (meta['height'], meta['width']), meta['cameras'], depth=True)}")
+    h, w = size
+
+    def read(cam):
+        with np.load(folder / depth_name(cam)) as z:
+            return resize_depth(z["depth"].astype(np.float32) / 1000.0, size)
+
+    return {cam: _cached(folder / f".{cam}-depth-{h}x{w}.npy", lambda c=cam: read(c)) for cam in cameras}
+
+
+def load_robot_episode(folder: Path, cameras, size: tuple[int, int], depth_cameras=()) -> RobotEpisode:
     import h5py
 
     from roboreel.demos.dataset import decode_frames
@@ -119,7 +146,8 @@ def load_robot_episode(folder: Path, cameras, size: tuple[int, int]) -> RobotEpi
             return resize_images(np.stack([got[i] for i in range(len(proprio))]), size)
 
         frames[cam] = _cached(folder / f".{cam}-{h}x{w}.npy", decode)
-    return RobotEpisode(folder.name, int(meta["seed"]), actions, proprio, frames)
+    depth = load_robot_depth(folder, meta, depth_cameras, size) if depth_cameras else {}
+    return RobotEpisode(folder.name, int(meta["seed"]), actions, proprio, frames, depth)
 
 
 def visual_signature(meta: dict) -> dict:
@@ -154,9 +182,11 @@ class TaskData:
     prompts: dict[int, np.ndarray]
     signature: dict
     fingerprint: list = field(default_factory=list)
+    prompt_depth: dict[int, np.ndarray] = field(default_factory=dict)
 
 
-def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None) -> TaskData:
+def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None,
+              depth_cameras=()) -> TaskData:
     """Robot episodes and train-split prompt videos of one task (`selection`: training.TrainingSelection)."""
     folders = episode_dirs(selection.robot_dir)
     if not folders:
@@ -168,11 +198,12 @@ def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episo
         raise TrainingDataError(f"{selection.robot_dir} has cameras {meta['cameras']}, the learner reads {list(cameras)}: "
                                 f"collect into another folder with cameras={','.join(cameras)}")
     folders = folders[:max_episodes] if max_episodes else folders
-    episodes = [load_robot_episode(f, cameras, size) for f in folders]
+    episodes = [load_robot_episode(f, cameras, size, depth_cameras) for f in folders]
     prompts = load_prompts(task, selection, prompt_camera, size)
+    depth = load_prompt_depth(task, selection, prompt_camera, size) if prompt_camera in depth_cameras else {}
     fingerprint = [[task, e.name, e.seed, e.steps, float(e.actions.sum())] for e in episodes]
     fingerprint += [[task, f"demo{i}", int(len(v))] for i, v in sorted(prompts.items())]
-    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint)
+    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint, depth)
 
 
 def load_prompts(task: str, selection, camera: str, size) -> dict[int, np.ndarray]:
@@ -191,13 +222,30 @@ def load_prompts(task: str, selection, camera: str, size) -> dict[int, np.ndarra
     return out
 
 
+def load_prompt_depth(task: str, selection, camera: str, size) -> dict[int, np.ndarray]:
+    """The training videos' depth at `size` (demo id -> (N, h, w) metres); missing: the synth command."""
+    from roboreel.protocol.training import open_training_demos
+
+    h, w = size
+    out = {}
+    for demo in open_training_demos(selection, task, cameras=(camera,)):
+        if camera not in demo.meta.get("depth_cameras", []):
+            raise TrainingDataError(f"{demo.path} has no {camera} depth, which this learner reads; regenerate "
+                                    f"the training videos with depth: python -m roboreel.demos synth task={task} "
+                                    f"condition={selection.condition} ids=0-79 depth=true")
+        out[demo.demo_id] = _cached(demo.path / f".{camera}-depth-{h}x{w}.npy",
+                                    lambda d=demo: resize_depth(d.depth(camera, range(d.num_frames)), size))
+    return out
+
+
 class TrainingSet:
     """The training data of several tasks, and the samples a learner draws from it.
 
     Attributes:
         tasks: task ids, in the order of their `task_index`.
         signature: the visual signature shared by every task's robot data.
-        stats: per-dimension action min / max and proprio mean / std (float32 arrays).
+        stats: per-dimension action min / max, proprio mean / std / min / max (float32
+            arrays) and each task's mean trajectory length (``mean_steps``).
         fingerprint: sha256 of what was loaded (episodes, seeds, lengths, actions, demos).
     """
 
@@ -210,9 +258,12 @@ class TrainingSet:
         acts = np.concatenate([e.actions for d in data for e in d.episodes])
         props = np.concatenate([e.proprio for d in data for e in d.episodes])
         deltas = np.concatenate([relative_actions(e) for d in data for e in d.episodes])
-        self.stats = dict(action_min=acts.min(0), action_max=acts.max(0),
+        self.stats = dict(action_min=acts.min(0), action_max=acts.max(0), action_mean=acts.mean(0),
+                          action_std=acts.std(0) + 1e-6,
                           delta_min=deltas.min(0), delta_max=deltas.max(0),
-                          proprio_mean=props.mean(0), proprio_std=props.std(0) + 1e-6)
+                          proprio_mean=props.mean(0), proprio_std=props.std(0) + 1e-6,
+                          proprio_min=props.min(0), proprio_max=props.max(0),
+                          mean_steps=np.array([np.mean([e.steps for e in d.episodes]) for d in data], np.float32))
         blob = json.dumps([d.fingerprint for d in data]).encode()
         self.fingerprint = hashlib.sha256(blob).hexdigest()
         # Every (task, episode, step) with equal weight: long tasks give more samples.
@@ -221,8 +272,9 @@ class TrainingSet:
 
     @classmethod
     def load(cls, suite, tasks, data_root, cameras, size, prompt_camera="front", max_episodes=None,
-             demo_ids=None):
-        """`demo_ids` narrows the human videos (a stand-in set); an eval id is still refused."""
+             demo_ids=None, depth_cameras=()):
+        """`demo_ids` narrows the human videos (a stand-in set); an eval id is still refused.
+        `depth_cameras` also loads those cameras' depth (robot, and the prompt camera's videos)."""
         from dataclasses import replace
 
         from roboreel.protocol.training import training_selection
@@ -231,8 +283,8 @@ class TrainingSet:
             sel = training_selection(suite, task, data_root)
             return replace(sel, human_ids=tuple(int(i) for i in demo_ids)) if demo_ids else sel
 
-        return cls([load_task(t, selection(t), tuple(cameras), tuple(size), prompt_camera, max_episodes)
-                    for t in tasks])
+        return cls([load_task(t, selection(t), tuple(cameras), tuple(size), prompt_camera, max_episodes,
+                              tuple(depth_cameras)) for t in tasks])
 
     def __len__(self) -> int:
         return len(self._index)
@@ -241,8 +293,13 @@ class TrainingSet:
         return {d.task: dict(episodes=len(d.episodes), steps=int(sum(e.steps for e in d.episodes)),
                              prompts=len(d.prompts)) for d in self.data}
 
+    def draw(self, rng: np.random.Generator, batch: int) -> np.ndarray:
+        """`batch` random (task index, episode index, step) rows, every step equally likely."""
+        return self._index[rng.integers(0, len(self._index), size=batch)]
+
     def sample(self, rng: np.random.Generator, batch: int, state_frames: int, chunk: int,
-               prompt_frames: int, robot_video_frames: int = 0, prompts_per_task: int | None = None) -> dict:
+               prompt_frames: int, robot_video_frames: int = 0, prompts_per_task: int | None = None,
+               state_stride: int = 1) -> dict:
         """A batch of numpy arrays (see the module docstring).
 
         `robot_video_frames` > 0 adds that many frames spread over each sample's whole robot
@@ -250,8 +307,11 @@ class TrainingSet:
         prompt clips per task (``prompt`` (K, P, ...)) and ``prompt_index`` (B,) says which
         clip each sample is paired with: still a random video of its task, but the image
         encoder sees K clips, not B (what makes a CPU preset affordable).
+
+        `state_stride` spaces the state frames: a policy that executes chunks of C actions
+        open loop sees a frame only every C steps, so its history must be sampled so too.
         """
-        picks = self._index[rng.integers(0, len(self._index), size=batch)]
+        picks = self.draw(rng, batch)
         out: dict = {"task_index": picks[:, 0].copy(), "state": {}, "prompt": [], "robot_video": []}
         clips: dict[int, list[int]] = {}
         prompt_index = []
@@ -261,7 +321,7 @@ class TrainingSet:
         for k, j, t in picks:
             d = self.data[k]
             ep = d.episodes[j]
-            hist = np.clip(np.arange(t - state_frames + 1, t + 1), 0, None)
+            hist = np.clip(t - state_stride * np.arange(state_frames - 1, -1, -1), 0, None)
             for c in cams:
                 states[c].append(ep.frames[c][hist])
             proprio.append(ep.proprio[t])

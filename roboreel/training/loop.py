@@ -7,7 +7,8 @@ same losses (see `roboreel.training.checkpoint`).
 
 The learner contract:
 
-* ``cameras``, ``image_size`` (h, w), ``prompt_camera``: what `TrainingSet.load` decodes;
+* ``cameras``, ``image_size`` (h, w), ``prompt_camera`` and optionally ``depth_cameras``:
+  what `TrainingSet.load` decodes;
 * ``build_model(stats, tasks) -> nn.Module`` (loads ``policy.pretrained`` itself);
 * ``batch(data, rng, batch_size) -> dict`` of numpy arrays (the only use of `rng`);
 * ``loss(model, batch) -> (scalar tensor, {name: float})``;
@@ -33,7 +34,7 @@ from roboreel.training.loggers import plot_loss
 
 log = logging.getLogger("roboreel.train")
 # Keys that may change between a run and its resumption without changing what is trained.
-RESUMABLE_KEYS = ("steps", "checkpoint_every", "log_every", "threads", "overwrite", "out_dir")
+RESUMABLE_KEYS = ("steps", "checkpoint_every", "log_every", "threads", "overwrite", "out_dir", "device")
 
 
 class EMA:
@@ -61,6 +62,15 @@ class EMA:
     def load_state_dict(self, state: dict) -> None:
         self.model.load_state_dict(state["model"])
         self.step = state["step"]
+
+
+def train_device(name: str) -> torch.device:
+    """`train.device`: auto is CUDA when there is one; asking for CUDA without one is an error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"train.device={name}, but torch sees no CUDA device here; use train.device=cpu")
+    return torch.device(name)
 
 
 def tasks_of(cfg: DictConfig) -> list[str]:
@@ -92,12 +102,13 @@ class Trainer:
         self.tasks = tasks_of(cfg)
         self.data = TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras,
                                      self.learner.image_size, self.learner.prompt_camera, cfg.train.max_episodes,
-                                     cfg.train.demo_ids)
+                                     cfg.train.demo_ids, getattr(self.learner, "depth_cameras", ()))
         log.info("training set %s: %s (fingerprint %s)", cfg.suite.train_condition, self.data.summary(),
                  self.data.fingerprint[:12])
         torch.manual_seed(cfg.train.seed)
         self.rng = np.random.default_rng(cfg.train.seed)
-        self.model = self.learner.build_model(self.data.stats, self.tasks)
+        self.device = train_device(cfg.train.device)
+        self.model = self.learner.build_model(self.data.stats, self.tasks).to(self.device)
         self.opt, self.sched = self.learner.optimizer(self.model, int(cfg.train.steps))
         power = getattr(self.learner, "ema_power", None)
         self.ema = EMA(self.model, power) if power else None
@@ -111,7 +122,7 @@ class Trainer:
         path = self.out / LAST
         if not path.is_file():
             return
-        ckpt = load(path)
+        ckpt = load(path)  # on the CPU; load_state_dict moves it to the model (and optimiser) device
         if comparable(ckpt["config"]) != comparable(self.config) or ckpt["data_fingerprint"] != self.data.fingerprint:
             if not self.cfg.train.overwrite:
                 raise ValueError(f"{path} was trained with another config or training set; use another "

@@ -1,11 +1,12 @@
 """Training cost of each learned preset: steps/s and peak memory here, parameter counts.
 
-    python scripts/bench_train.py [--presets vid2robot_tiny,vid2robot_cpu] [--steps 20] [--threads 1]
-        [--full vid2robot]   # parameter count (and, with CUDA, forward+backward at the paper's batch)
+    python scripts/bench_train.py [--presets vid2robot_tiny,vid2robot_cpu,uniskill_tiny] [--steps 20]
+        [--threads 1] [--full vid2robot,uniskill]   # parameter counts (and, with CUDA, forward +
+                                                    # backward at the paper's batch)
 
-Batches are random tensors of the preset's shapes (the loop's data cost is measured by
-the training runs themselves, in their metrics.jsonl), so this prints what the network
-and its losses cost. Peak memory is the process's max RSS (CPU) or torch's peak (CUDA).
+Batches come from each learner's own `batch` over a synthetic training set of random
+frames in its shapes (the real data's loading cost is in the training runs' metrics.jsonl),
+so this prints what the network, its losses and its optimiser step cost. Peak memory is the process's max RSS (CPU) or torch's peak (CUDA).
 """
 
 from __future__ import annotations
@@ -34,23 +35,26 @@ def compose(policy: str):
         return hydra_compose("train", overrides=[f"policy={policy}", "logger=none"])
 
 
-def fake_batch(net: dict, cameras, batch: int, rng: np.random.Generator, tasks: int = 1) -> dict:
-    s, p, c = net["image_size"], net["prompt_frames"], net["chunk"]
+def synthetic_set(learner, episodes: int = 4, steps: int = 120, prompts: int = 4):
+    """A `TrainingSet` of random frames in the learner's shapes, so any learner's own
+    `batch` can draw from it (depth too when the learner reads it)."""
+    from roboreel.training.data import RobotEpisode, TaskData, TrainingSet
+
+    rng = np.random.default_rng(0)
+    h, w = learner.image_size
+    depth_cams = tuple(getattr(learner, "depth_cameras", ()))
 
     def frames(n):
-        return rng.integers(0, 255, (batch, n, s, s, 3), dtype=np.uint8)
+        return rng.integers(0, 255, (n, h, w, 3), dtype=np.uint8)
 
-    clips = min(batch, net.get("prompts_per_task") or batch)
-    return dict(prompt=frames(p)[:clips], prompt_index=rng.integers(0, clips, batch), robot_video=frames(p), state={cam: frames(net["state_frames"]) for cam in cameras},
-                proprio=rng.normal(size=(batch, 36)).astype(np.float32),
-                actions=rng.uniform(-1, 1, (batch, c, 8)).astype(np.float32),
-                task_index=rng.integers(0, tasks, batch))
-
-
-def fake_stats() -> dict:
-    return dict(action_min=-np.ones(8, np.float32), action_max=np.ones(8, np.float32),
-                delta_min=-np.ones(8, np.float32) / 10, delta_max=np.ones(8, np.float32) / 10,
-                proprio_mean=np.zeros(36, np.float32), proprio_std=np.ones(36, np.float32))
+    eps = [RobotEpisode(f"ep{i}", i, rng.uniform(-1, 1, (steps, 8)).astype(np.float32),
+                        rng.normal(size=(steps + 1, 36)).astype(np.float32),
+                        {c: frames(steps + 1) for c in learner.cameras},
+                        {c: rng.uniform(0.2, 2, (steps + 1, h, w)).astype(np.float32) for c in depth_cams})
+           for i in range(episodes)]
+    videos = {i: frames(steps * 2) for i in range(prompts)}
+    depth = {i: rng.uniform(0.2, 2, (steps * 2, h, w)).astype(np.float32) for i in videos} if depth_cams else {}
+    return TrainingSet([TaskData("pick_cube", eps, videos, {}, [], depth)])
 
 
 def build(policy: str, device: str):
@@ -58,22 +62,22 @@ def build(policy: str, device: str):
 
     cfg = compose(policy)
     learner = build_node(cfg.policy.learner)
-    model = learner.build_model(fake_stats(), ["pick_cube"]).to(device)
-    return cfg, learner, model
+    data = synthetic_set(learner)
+    model = learner.build_model(data.stats, ["pick_cube"]).to(device)
+    return cfg, learner, model, data
 
 
 def bench(policy: str, steps: int, device: str = "cpu", batch: int | None = None) -> dict:
-    cfg, learner, model = build(policy, device)
+    cfg, learner, model, data = build(policy, device)
     opt, sched = learner.optimizer(model, 10_000)
     bs = batch or int(cfg.train.batch_size)
-    rng = np.random.default_rng(0)
-    data = fake_batch(dict(learner.net, prompts_per_task=learner.prompts_per_task), learner.cameras, bs, rng)
+    batch_data = learner.batch(data, np.random.default_rng(0), bs)
     if device == "cuda":
         torch.cuda.reset_peak_memory_stats()
     times = []
     for i in range(steps + 2):  # two warm-up steps
         t0 = time.perf_counter()
-        loss, _ = learner.loss(model, data)
+        loss, _ = learner.loss(model, batch_data)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -90,8 +94,8 @@ def bench(policy: str, steps: int, device: str = "cpu", batch: int | None = None
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--presets", default="vid2robot_tiny,vid2robot_cpu")
-    ap.add_argument("--full", default="vid2robot")
+    ap.add_argument("--presets", default="vid2robot_tiny,vid2robot_cpu,uniskill_tiny")
+    ap.add_argument("--full", default="vid2robot,uniskill")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
@@ -104,7 +108,7 @@ def main(argv=None) -> None:
         print(f"{p:<24}{r['batch']:>6}{r['steps_per_s']:>10.2f}{r['planned_steps']:>9}{minutes:>9.1f}"
               f"{r['peak_gib']:>10.2f}{r['params_m']:>10.2f}")
     for p in filter(None, args.full.split(",")):
-        _, _, model = build(p, "cpu")
+        _, _, model, _ = build(p, "cpu")
         print(f"{p:<24} full config: {sum(q.numel() for q in model.parameters()) / 1e6:.1f} M parameters")
         if torch.cuda.is_available():
             r = bench(p, 3, "cuda")

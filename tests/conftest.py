@@ -53,29 +53,30 @@ def run_py(*args: str, cwd: Path = REPO, timeout: int = 600, env: dict | None = 
 @pytest.fixture(scope="session")
 def standin_data(tmp_path_factory):
     """A tiny training set, built once a session: 2 pick_cube ND robot trajectories (front and
-    hand at 64x64) and human videos 0-1 (train) and 80-81 (eval) at 64x64, front camera only."""
+    hand at 64x64, with depth) and human videos 0-1 (train) and 80-81 (eval) at 64x64, front
+    camera only, with depth (UniSkill's encoder reads RGB-D)."""
     from roboreel.collect import collect
     from roboreel.demos.synth import synthesize
 
     root = tmp_path_factory.mktemp("standin")
     collect("pick_cube", n=2, width=64, height=64, cameras=("front", "hand"),
-            out=root / "robot" / "pick_cube" / "ND", log=None)
+            out=root / "robot" / "pick_cube" / "ND", log=None, depth=True)
     synthesize(root / "human", "pick_cube", "ND", [0, 1, 80, 81], width=64, height=64, cameras=("front",),
-               depth=False, log=None)
+               depth=True, log=None)
     return root
 
 
-def train_overrides(root, checkpoints, *extra: str) -> list[str]:
-    """train.py overrides for the tiny Vid2Robot on `standin_data`."""
-    return ["policy=vid2robot_tiny", "suite=ND", "train.tasks=[pick_cube]", "train.demo_ids=[0,1]",
+def train_overrides(root, checkpoints, *extra: str, policy: str = "vid2robot_tiny") -> list[str]:
+    """train.py overrides for a tiny learned policy on `standin_data`."""
+    return [f"policy={policy}", "suite=ND", "train.tasks=[pick_cube]", "train.demo_ids=[0,1]",
             f"data.root={root}", f"checkpoints_dir={checkpoints}", "logger=none", "train.threads=1", *extra]
 
 
-def eval_overrides(root, checkpoints, results, *extra: str) -> list[str]:
+def eval_overrides(root, checkpoints, results, *extra: str, policy: str = "vid2robot_tiny") -> list[str]:
     """run.py overrides evaluating that policy where its data was recorded (64x64 cameras)."""
-    return ["suite=ND", "task=pick_cube", "policy=vid2robot_tiny", f"checkpoints_dir={checkpoints}",
+    return ["suite=ND", "task=pick_cube", f"policy={policy}", f"checkpoints_dir={checkpoints}",
             f"data.root={root}", "env.camera_width=64", "env.camera_height=64", "demos.synth.width=64",
-            "demos.synth.height=64", "demos.synth.cameras=[front]", "demos.synth.depth=false",
+            "demos.synth.height=64", "demos.synth.cameras=[front]", "demos.synth.depth=true",
             f"results_dir={results}", "eval.progress_bar=false", *extra]
 
 
@@ -85,13 +86,35 @@ def compose_train():
     return _composer("train")
 
 
+def _tiny(policy, steps, standin_data, compose_train, tmp_path_factory):
+    from roboreel.training.loop import Trainer
+
+    ckpts = tmp_path_factory.mktemp(f"checkpoints-{policy}")
+    trainer = Trainer(compose_train(*train_overrides(standin_data, ckpts, f"train.steps={steps}",
+                                                      "train.checkpoint_every=10", policy=policy)))
+    trainer.run()
+    return standin_data, ckpts, trainer
+
+
+# Steps of each tiny preset's shared run (a checkpoint every 10); the kill-and-resume test
+# replays it. UniSkill's step costs ~5x Vid2Robot's (its ResNet-18), hence fewer.
+TINY_STEPS = {"vid2robot_tiny": 30, "uniskill_tiny": 20}
+
+
 @pytest.fixture(scope="session")
 def tiny_vid2robot(standin_data, compose_train, tmp_path_factory):
     """The tiny Vid2Robot trained 30 steps on `standin_data`: (data root, checkpoints dir, trainer)."""
-    from roboreel.training.loop import Trainer
+    return _tiny("vid2robot_tiny", TINY_STEPS["vid2robot_tiny"], standin_data, compose_train, tmp_path_factory)
 
-    ckpts = tmp_path_factory.mktemp("checkpoints")
-    trainer = Trainer(compose_train(*train_overrides(standin_data, ckpts, "train.steps=30",
-                                                      "train.checkpoint_every=10")))
-    trainer.run()
-    return standin_data, ckpts, trainer
+
+@pytest.fixture(scope="session")
+def tiny_uniskill(standin_data, compose_train, tmp_path_factory):
+    """The tiny UniSkill trained 20 steps on `standin_data`: (data root, checkpoints dir, trainer)."""
+    return _tiny("uniskill_tiny", TINY_STEPS["uniskill_tiny"], standin_data, compose_train, tmp_path_factory)
+
+
+@pytest.fixture(params=["vid2robot_tiny", "uniskill_tiny"])
+def tiny_learned(request):
+    """Each tiny learned baseline, trained once a session: (policy name, root, checkpoints, trainer)."""
+    fixture = {"vid2robot_tiny": "tiny_vid2robot", "uniskill_tiny": "tiny_uniskill"}[request.param]
+    return (request.param, *request.getfixturevalue(fixture))

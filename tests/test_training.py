@@ -17,7 +17,7 @@ import torch
 import roboreel
 from roboreel.training import CheckpointError, LeakageError, TrainingDataError
 from roboreel.training.loggers import read_metrics
-from tests.conftest import REPO, eval_overrides, train_overrides
+from tests.conftest import REPO, TINY_STEPS, eval_overrides, train_overrides
 
 
 def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
@@ -53,32 +53,36 @@ def test_loaders_refuse_evaluation_data_and_name_the_fix(standin_data, compose_t
         TrainingSet.load(cfg.suite, ["open_lid"], standin_data, ("front", "hand"), (32, 32), demo_ids=[0])
 
 
-def _train_cmd(root, ckpts, *extra):
-    return [sys.executable, str(REPO / "train.py"), *train_overrides(root, ckpts, *extra)]
+def _train_cmd(root, ckpts, *extra, policy="vid2robot_tiny"):
+    return [sys.executable, str(REPO / "train.py"), *train_overrides(root, ckpts, *extra, policy=policy)]
 
 
-def test_sigkilled_training_resumes_to_the_same_losses(tiny_vid2robot, tmp_path):
+def test_sigkilled_training_resumes_to_the_same_losses(tiny_learned, tmp_path):
     """Killed mid-run (SIGKILL), a run resumes from its last checkpoint and logs the losses of
-    the uninterrupted run (tiny_vid2robot: 30 steps, a checkpoint every 10)."""
-    root, _, trainer = tiny_vid2robot
+    the uninterrupted run (the shared tiny run: TINY_STEPS steps, a checkpoint every 10)."""
+    name, root, _, trainer = tiny_learned
+    steps = TINY_STEPS[name]
     reference = {r["step"]: r["loss"] for r in read_metrics(trainer.out)}
-    args = ("train.steps=30", "train.checkpoint_every=10", "train.log_every=1")
-    proc = subprocess.Popen(_train_cmd(root, tmp_path, *args),
+    args = (f"train.steps={steps}", "train.checkpoint_every=10", "train.log_every=1")
+    proc = subprocess.Popen(_train_cmd(root, tmp_path, *args, policy=name),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    out = tmp_path / "vid2robot_tiny" / "ND"
+    out = tmp_path / name / "ND"
     deadline = time.time() + 300
-    while time.time() < deadline and not any(r["step"] >= 14 for r in read_metrics(out)):
+    while time.time() < deadline and not any(r["step"] >= 12 for r in read_metrics(out)):
         assert proc.poll() is None, "training ended before it could be killed"
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     killed_at = max(r["step"] for r in read_metrics(out))
-    assert 14 <= killed_at < 30 and torch.load(out / "last.pt", weights_only=False)["step"] in (10, 20)
-    done = subprocess.run(_train_cmd(root, tmp_path, *args), capture_output=True, text=True, timeout=600)
+    saved = torch.load(out / "last.pt", weights_only=False)["step"]
+    assert 12 <= killed_at < steps and saved in (10, 20) and saved <= killed_at
+    done = subprocess.run(_train_cmd(root, tmp_path, *args, policy=name), capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     resumed = {r["step"]: r["loss"] for r in read_metrics(out)}
-    assert resumed[30] == pytest.approx(reference[30], abs=1e-6)
-    assert resumed[20] == pytest.approx(reference[20], abs=1e-6)
+    after = [step for step in reference if step > saved]  # the reference run logs every 10th step
+    assert after and steps in after
+    for step in after:
+        assert resumed[step] == pytest.approx(reference[step], abs=1e-6), step
 
 
 def test_a_torn_or_missing_checkpoint_is_never_loaded(tiny_vid2robot, tmp_path):
@@ -129,27 +133,27 @@ def test_other_visuals_are_refused_unless_allowed(tiny_vid2robot):
     assert "camera size" in allowed.provenance()["visual_mismatch"]
 
 
-def test_two_rollout_cell_through_run_py_writes_records_and_a_table(tiny_vid2robot, compose, tmp_path):
-    root, ckpts, _ = tiny_vid2robot
-    for run in (0,):
-        cfg = compose(*eval_overrides(root, ckpts, tmp_path, "eval.rollouts=2", f"eval.run={run}",
-                                      "task.max_episode_steps=40"))
-        roboreel.run(cfg)
-    recs = [json.loads(x) for x in (tmp_path / "ND/vid2robot_tiny/pick_cube/run0.jsonl").read_text().splitlines()]
+def test_two_rollout_cell_through_run_py_writes_records_and_a_table(tiny_learned, compose, tmp_path):
+    name, root, ckpts, _ = tiny_learned
+    cfg = compose(*eval_overrides(root, ckpts, tmp_path, "eval.rollouts=2", "eval.run=0",
+                                  "task.max_episode_steps=40", policy=name))
+    roboreel.run(cfg)
+    recs = [json.loads(x) for x in (tmp_path / f"ND/{name}/pick_cube/run0.jsonl").read_text().splitlines()]
     assert len(recs) == 2 and all(r["error"] is None and r["steps"] == 40 for r in recs)
     assert recs[0]["versions"]["policy_preset"] == "tiny" and recs[0]["family"] == "implicit"
-    assert recs[0]["versions"]["policy_checkpoint_step"] == 30 and recs[0]["demo_id"] == 80
+    assert recs[0]["versions"]["policy_checkpoint_step"] == TINY_STEPS[name] and recs[0]["demo_id"] == 80
     from roboreel.results import aggregate_results
 
     frame = aggregate_results(tmp_path, expected_runs=1, expected_rollouts=2, charts=False)["ND"]
-    assert list(frame["policy"]) == ["vid2robot_tiny"] and list(frame["family"]) == ["implicit"]
+    assert list(frame["policy"]) == [name] and list(frame["family"]) == ["implicit"]
     tex = (tmp_path / "ND/table.tex").read_text()
-    assert "Smoke table: 1 run of 2 rollouts" in tex and "Vid2Robot (tiny preset): the tiny preset" in tex
+    display = {"vid2robot_tiny": "Vid2Robot", "uniskill_tiny": "UniSkill"}[name]
+    assert "Smoke table: 1 run of 2 rollouts" in tex and f"{display} (tiny preset): the tiny preset" in tex
 
 
-def test_vid2robot_state_is_per_sub_env(tiny_vid2robot, compose):
-    """Batched over two sub-envs, what sub-env 0 does never depends on the video sub-env 1 is shown."""
-    from baselines.vid2robot.policy import Vid2RobotPolicy
+def test_learned_policy_state_is_per_sub_env(tiny_learned, compose):
+    """Batched over two sub-envs, what sub-env 0 does never depends on the video sub-env 1 is shown
+    (the batched contract's policy-isolation check, for each learned baseline)."""
     from roboreel.demos.dataset import DemoDataset
     from roboreel.policies.base import Episode
     from roboreel.protocol.cell import RolloutSpec
@@ -157,8 +161,8 @@ def test_vid2robot_state_is_per_sub_env(tiny_vid2robot, compose):
     from roboreel.protocol.simenvs import CPUEnvs
     from roboreel.protocol.worker import build, build_env
 
-    root, ckpts, _ = tiny_vid2robot
-    cfg = compose(*eval_overrides(root, ckpts, "/tmp/unused", "task.max_episode_steps=12"))
+    name, root, ckpts, _ = tiny_learned
+    cfg = compose(*eval_overrides(root, ckpts, "/tmp/unused", "task.max_episode_steps=12", policy=name))
     cams = ("front", "hand")
     envs = CPUEnvs([build_env(cfg, cams), build_env(cfg, cams)], cams)
     bank = build(cfg.bank, task="pick_cube", distract=False)
@@ -166,7 +170,7 @@ def test_vid2robot_state_is_per_sub_env(tiny_vid2robot, compose):
     specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
 
     def sub_env0(other_demo: int):
-        policy = Vid2RobotPolicy(str(ckpts / "vid2robot_tiny/ND/last.pt"), name="vid2robot_tiny")
+        policy = build(cfg.policy.model)
         spec = envs.spec("pick_cube", 12)
         policy.setup(spec)
 

@@ -21,10 +21,13 @@ fi
 if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories overfit, redone from their own starts
   $PY -m roboreel.training.startbank "$DATA/robot/pick_cube/ND" $OUT/train_starts_bank n=10
   $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 \
-    train.max_episodes=10 train.steps=${OVERFIT_STEPS:-2000} train.out_dir=checkpoints/vid2robot_cpu_overfit10/ND
-  $PY run.py suite=ND task=pick_cube policy=vid2robot_cpu policy.checkpoint=checkpoints/vid2robot_cpu_overfit10/ND/last.pt \
-    bank.data_dir=$OUT/train_starts_bank eval.rollouts=10 results_dir=$OUT/overfit10 eval.progress_bar=false
+    train.max_episodes=10 train.steps=${OVERFIT_STEPS:-6000} train.out_dir=checkpoints/vid2robot_cpu_overfit10_6k/ND
+  for decoding in argmax expectation; do  # the preset decodes by expectation; argmax is the paper's
+    $PY run.py suite=ND task=pick_cube policy=vid2robot_cpu task.criterion=strict policy.model.decoding=$decoding \
+      policy.checkpoint=checkpoints/vid2robot_cpu_overfit10_6k/ND/last.pt bank.data_dir=$OUT/train_starts_bank \
+      eval.rollouts=10 results_dir=$OUT/overfit10_6k_$decoding eval.progress_bar=false
+  done
 fi
-for d in checkpoints/vid2robot_cpu/ND checkpoints/vid2robot_cpu_overfit10/ND; do  # curves and logs beside the records
+for d in checkpoints/vid2robot_cpu/ND checkpoints/vid2robot_cpu_overfit10_6k/ND; do  # curves and logs beside the records
   [[ -f $d/metrics.jsonl ]] && mkdir -p $OUT/$(basename $(dirname $d)) && cp $d/metrics.jsonl $d/loss.png $OUT/$(basename $(dirname $d))/
 done

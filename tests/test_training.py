@@ -34,6 +34,15 @@ def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
     # The actions are what was recorded: chunk k of step t is action t + k (the last repeated).
     ep = data.data[0].episodes[0]
     assert np.all(ep.actions >= data.stats["action_min"]) and np.all(ep.actions <= data.stats["action_max"])
+    # With a stride, the history is what an open-loop chunk executor shows: steps t-4, t (clamped at 0).
+    strided = data.sample(np.random.default_rng(1), 12, state_frames=2, chunk=4, prompt_frames=3, state_stride=4)
+    checked = 0
+    for i in range(12):
+        found = np.flatnonzero((strided["proprio"][i] == ep.proprio).all(1))
+        if len(found) == 1:
+            t, checked = int(found[0]), checked + 1
+            assert np.array_equal(strided["state"]["front"][i], ep.frames["front"][[max(t - 4, 0), t]])
+    assert checked > 0
 
 
 def test_loaders_refuse_evaluation_data_and_name_the_fix(standin_data, compose_train, tmp_path):
@@ -201,3 +210,20 @@ def test_relative_bins_decode_to_the_absolute_action(tiny_vid2robot):
     assert torch.all((net.decode(logits, proprio) - actions).abs() <= half_bin + 1e-5)
     absolute = torch.from_numpy(trainer.data.stats["action_max"] - trainer.data.stats["action_min"]) / 510
     assert torch.all(half_bin[:7] < absolute[:7])  # finer than absolute bins on every arm joint
+
+
+def test_expectation_decoding_averages_the_arm_bins_and_keeps_the_gripper_command(tiny_vid2robot):
+    """`policy.model.decoding=expectation`: the arm joints at the softmax mean of their bins
+    (so a hold-or-move tie moves a little), the gripper at its argmax."""
+    _, _, trainer = tiny_vid2robot
+    net, bins = trainer.model, trainer.model.bins
+    logits = torch.full((1, 1, 8, bins), -1e9)
+    logits[..., 10], logits[..., 30] = 0.0, 0.0  # two equally likely bins per dimension
+    proprio = torch.zeros(1, 36)
+    arg, exp = net.decode(logits, proprio), net.decode(logits, proprio, "expectation")
+    step = (net.bin_high - net.bin_low) / (bins - 1)
+    assert torch.allclose(arg[0, 0], net.bin_low + 10 * step)  # argmax: the first of the tie
+    assert torch.allclose(exp[0, 0, :7], (net.bin_low + 20 * step)[:7], atol=1e-5)
+    assert exp[0, 0, 7] == arg[0, 0, 7]
+    with pytest.raises(ValueError, match="argmax or expectation"):
+        net.decode(logits, proprio, "mode")

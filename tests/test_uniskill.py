@@ -46,6 +46,7 @@ def test_a_sample_is_the_observation_and_prediction_horizons(tiny_uniskill):
     assert batch["robot_pair"].shape == batch["human_pair"].shape == (16, 2, 32, 32, 3)
     ep = data.data[0].episodes[0]
     rows = [np.flatnonzero((batch["proprio"][i, -1] == ep.proprio).all(1)) for i in range(16)]
+    assert any(len(found) == 1 for found in rows)
     for i, found in enumerate(rows):
         if len(found) == 1:  # a sample of episode 0 at step t: actions t-1 ... t+14, padded outside
             t = int(found[0])

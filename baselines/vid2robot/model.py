@@ -170,9 +170,24 @@ class Vid2RobotNet(nn.Module):
             ref[:, :7] = proprio[:, :7].float()
         return ref
 
-    def decode(self, logits: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
-        """(B, C, action_dim, bins) -> (B, C, action_dim) absolute joint targets at the argmax
-        bins' centres; `proprio` is the raw (B, 36) state the chunk was predicted from."""
-        k = logits.argmax(-1).float()
-        binned = self.bin_low + k / (self.bins - 1) * (self.bin_high - self.bin_low)
+    def decode(self, logits: torch.Tensor, proprio: torch.Tensor, decoding: str = "argmax") -> torch.Tensor:
+        """(B, C, action_dim, bins) -> (B, C, action_dim) absolute joint targets; `proprio` is
+        the raw (B, 36) state the chunk was predicted from.
+
+        ``argmax``: each dimension at its most likely bin's centre. ``expectation``: the arm
+        joints at the mean of the bin centres under the softmax (the gripper, an open / close
+        command, stays at its argmax). Where identical states were followed in training by
+        "hold" for several steps and then "move" (the gripper closing on a cube, then the
+        lift), argmax holds forever; the expectation moves a little, which changes the state.
+        """
+        def centre(k):  # bin index (float) -> action
+            return self.bin_low + k / (self.bins - 1) * (self.bin_high - self.bin_low)
+
+        binned = centre(logits.argmax(-1).float())
+        if decoding == "expectation":
+            index = torch.arange(self.bins, device=logits.device, dtype=torch.float32)
+            mean = centre((logits.float().softmax(-1) * index).sum(-1))  # the centres are linear in k
+            binned = torch.cat([mean[..., :7], binned[..., 7:]], dim=-1)
+        elif decoding != "argmax":
+            raise ValueError(f"unknown decoding {decoding!r}: argmax or expectation")
         return binned + self.action_reference(proprio)[:, None]

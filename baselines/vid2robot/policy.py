@@ -29,14 +29,16 @@ class Vid2RobotPolicy(Policy):
         name, condition: the policy and training condition, to name the train command if missing.
         allow_visual_mismatch: evaluate under other visuals than the training data's.
         blank_cameras: feed black robot-camera frames (the check that the cameras are used).
+        decoding: argmax (the paper) or expectation over the arm joints' bins (`Vid2RobotNet.decode`).
     """
 
     uses_demo = True
     observations = ("proprio", "images")
 
     def __init__(self, checkpoint: str, name: str = "vid2robot", condition: str = "ND",
-                 allow_visual_mismatch: bool = False, blank_cameras: bool = False):
+                 allow_visual_mismatch: bool = False, blank_cameras: bool = False, decoding: str = "argmax"):
         self.path, self.allow, self.blank = str(checkpoint), allow_visual_mismatch, blank_cameras
+        self.decoding = decoding
         self.ckpt = ckpt_io.load(self.path, train_command(name, condition))
         args = self.ckpt["model_args"]
         self.cameras, self.prompt_camera = tuple(args["cameras"]), args["prompt_camera"]
@@ -86,10 +88,12 @@ class Vid2RobotPolicy(Policy):
         prompt_lat = torch.cat([self.prompts[int(i)] for i in env_idx])
         proprio = torch.as_tensor(np.asarray(obs["proprio"]), device=self.device)
         logits = self.net.action_logits(prompt_lat, state_lat, self.net.normalise_proprio(proprio))
-        return self.net.decode(logits, proprio).cpu().numpy().astype(np.float32)
+        return self.net.decode(logits, proprio, self.decoding).cpu().numpy().astype(np.float32)
 
     def episode_info(self, env_idx) -> list[dict]:
         info = {"blank_cameras": True} if self.blank else {}
+        if self.decoding != "argmax":
+            info["decoding"] = self.decoding
         return [dict(info) for _ in env_idx]
 
     def provenance(self) -> dict:

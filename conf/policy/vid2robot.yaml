@@ -56,3 +56,4 @@ model:
   name: ${policy.name}
   condition: ${suite.train_condition}
   allow_visual_mismatch: ${policy.allow_visual_mismatch}
+  decoding: argmax           # the paper; expectation: the arm joints at the mean of their bins

@@ -42,3 +42,9 @@ learner:
 train:
   steps: 4500               # 1.35 steps/s measured here on 2 threads: 56 minutes
   batch_size: 32
+model:
+  # The overfit check (results/learning_check) stalled 4 of 10 grasped cubes under argmax: after
+  # the fingers close, training showed the same state followed by "hold" for several steps and
+  # then "lift", and argmax holds forever. The mean of the arm bins moves a little and the state
+  # moves on: 6 / 10 -> 8 / 10 strict from the same checkpoint.
+  decoding: expectation

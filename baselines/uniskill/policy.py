@@ -25,7 +25,7 @@ from baselines.uniskill.isd import to_input
 from baselines.uniskill.learner import aligned_frame, human_gap
 from baselines.uniskill.model import UniSkillNet
 from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import check_visuals, train_command
+from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
 from roboreel.training import checkpoint as ckpt_io
 from roboreel.training.data import resize_depth, resize_images
 
@@ -123,9 +123,4 @@ class UniSkillPolicy(Policy):
         return out[:, None]
 
     def provenance(self) -> dict:
-        out = dict(checkpoint_sha256=self.ckpt["sha256"], checkpoint_step=int(self.ckpt["step"]),
-                   preset=self.ckpt.get("preset"), weights=self.ckpt.get("weights", "random init"),
-                   data_fingerprint=self.ckpt["data_fingerprint"])
-        if self.mismatch:
-            out["visual_mismatch"] = "; ".join(self.mismatch)
-        return out
+        return checkpoint_provenance(self.ckpt, self.mismatch)

@@ -18,7 +18,7 @@ import torch
 
 from baselines.vid2robot.learner import build_net
 from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import check_visuals, train_command
+from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
 from roboreel.training import checkpoint as ckpt_io
 from roboreel.training.data import prompt_indices, resize_images
 
@@ -97,9 +97,4 @@ class Vid2RobotPolicy(Policy):
         return [dict(info) for _ in env_idx]
 
     def provenance(self) -> dict:
-        out = dict(checkpoint_sha256=self.ckpt["sha256"], checkpoint_step=int(self.ckpt["step"]),
-                   preset=self.ckpt.get("preset"), weights=self.ckpt.get("weights", "random init"),
-                   data_fingerprint=self.ckpt["data_fingerprint"])
-        if self.mismatch:
-            out["visual_mismatch"] = "; ".join(self.mismatch)
-        return out
+        return checkpoint_provenance(self.ckpt, self.mismatch)

@@ -61,19 +61,26 @@ def prepare_torchvision() -> None:
     _TORCHVISION_STUBS.append(stubs)
 
 
+def _from_lerobot(module: str, names: tuple[str, ...], needed_for: str):
+    """`names` from LeRobot's `module`, imported on demand (ImportError naming the install if absent)."""
+    import importlib
+
+    prepare_torchvision()
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise ImportError(f"{needed_for} needs the optional lerobot extra: {LEROBOT_INSTALL} "
+                          f"({type(exc).__name__}: {exc})") from exc
+    return tuple(getattr(mod, n) for n in names)
+
+
 def import_lerobot_dataset():
     """LeRobot's `LeRobotDataset` class, imported on demand.
 
     Raises:
         ImportError: LeRobot (the optional ``lerobot`` extra) is not installed.
     """
-    prepare_torchvision()
-    try:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    except ImportError as exc:
-        raise ImportError(f"LeRobot export needs the optional lerobot extra: {LEROBOT_INSTALL} "
-                          f"({type(exc).__name__}: {exc})") from exc
-    return LeRobotDataset
+    return _from_lerobot("lerobot.datasets.lerobot_dataset", ("LeRobotDataset",), "LeRobot export")[0]
 
 
 def import_diffusion_policy():
@@ -82,14 +89,9 @@ def import_diffusion_policy():
     Raises:
         ImportError: LeRobot (the optional ``lerobot`` extra) is not installed.
     """
-    prepare_torchvision()
-    try:
-        from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
-        from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
-    except ImportError as exc:
-        raise ImportError(f"this policy is LeRobot's DiffusionPolicy, from the optional lerobot extra: "
-                          f"{LEROBOT_INSTALL} ({type(exc).__name__}: {exc})") from exc
-    return DiffusionPolicy, DiffusionConfig
+    policy = _from_lerobot("lerobot.policies.diffusion.modeling_diffusion", ("DiffusionPolicy",), "UniSkill")[0]
+    config = _from_lerobot("lerobot.policies.diffusion.configuration_diffusion", ("DiffusionConfig",), "UniSkill")[0]
+    return policy, config
 
 
 def video_backend() -> str:

@@ -45,6 +45,15 @@ def check_visuals(signature: dict, spec: EnvSpec, allow: bool, checkpoint: str |
     return diffs
 
 
+def checkpoint_provenance(ckpt: dict, mismatch: list[str]) -> dict:
+    """What the records say of a learned policy's weights (`Policy.provenance`)."""
+    out = dict(checkpoint_sha256=ckpt["sha256"], checkpoint_step=int(ckpt["step"]), preset=ckpt.get("preset"),
+               weights=ckpt.get("weights", "random init"), data_fingerprint=ckpt["data_fingerprint"])
+    if mismatch:
+        out["visual_mismatch"] = "; ".join(mismatch)
+    return out
+
+
 def train_command(policy: str, condition: str) -> str:
     """The command that writes `policy`'s checkpoint for a training condition (ND or WD, a suite name)."""
     return f"python train.py policy={policy} suite={condition}"

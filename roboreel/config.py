@@ -109,7 +109,7 @@ class RoboReelConfig:
     bank: BankConfig = field(default_factory=BankConfig)
     demos: DemosConfig = field(default_factory=DemosConfig)
     data: DataConfig = field(default_factory=DataConfig)
-    annotator: Any = None
+    vlm: Any = None
     benchmark_tasks: str = MISSING  # comma list swept by every suite (conf/config.yaml)
     results_dir: str = "results"
     overwrite: bool = False

@@ -53,7 +53,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   echo "[setup] installing roboreel and its pinned dependencies"
   .venv/bin/python -m pip install -q --upgrade "pip>=25"   # pip 23 backtracks for minutes on this set
   .venv/bin/python -m pip install -q "torch==2.13.0"        # the CPU build first (CUDA build is ~3 GB)
-  .venv/bin/python -m pip install -q -e ".[dev,lerobot${ROBOREEL_EXTRAS:+,$ROBOREEL_EXTRAS}]"
+  .venv/bin/python -m pip install -q -e ".[dev,lerobot,openpi${ROBOREEL_EXTRAS:+,$ROBOREEL_EXTRAS}]"
   # lerobot 0.3.x declares gymnasium<1 (ManiSkill 3 needs 1.x) and no torch cap: its other
   # requirements are pinned in the `lerobot` extra, the package itself goes in without deps.
   .venv/bin/python -m pip install -q --no-deps "lerobot==0.3.2"

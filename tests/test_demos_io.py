@@ -222,7 +222,7 @@ def test_layout_doc_names_every_file():
     from roboreel.demos import layout
 
     doc = (Path(layout.__file__).parent / "LAYOUT.md").read_text()
-    names = [layout.META, layout.TIMESTAMPS, layout.KEYFRAMES, layout.KEYFRAMES_VLM]
+    names = [layout.META, layout.TIMESTAMPS, layout.KEYFRAMES, layout.VLM_CACHE]
     names += [layout.KEYPOINTS, layout.CALIBRATION, "<camera>.mp4", "<camera>_depth.npz"]
     for name in names:
         assert name in doc and name in layout.__doc__

@@ -4,22 +4,11 @@
 * `DemoWriter`: writes one demo atomically (used by the stand-in generator).
 * `DemoDataset` / `Demo`: read demos; frames are decoded on request.
 * `uniform_indices` / `keyframe_indices`: which frames a video policy sees.
-* `KeyframeAnnotator`: keyframes from a VLM behind an OpenAI-compatible endpoint.
+* Keyframes from a VLM: `roboreel.vlm.KeyframeAnnotator` (the one VLM client).
 
-Command line: ``python -m roboreel.demos {check,annotate,synth} ...``.
+Command line: ``python -m roboreel.demos {check,synth} ...``.
 """
 
-from roboreel.demos.annotate import (
-    AnnotatorError,
-    KeyframeAnnotation,
-    KeyframeAnnotationError,
-    KeyframeAnnotator,
-    VLMEndpointError,
-    VLMNotConfiguredError,
-    parse_keyframe_answer,
-    save_keyframes,
-    vlm_frame_indices,
-)
 from roboreel.demos.dataset import Demo, DemoDataset, Keypoints, load_calibration
 from roboreel.demos.frames import (
     keyframe_distance,
@@ -46,17 +35,11 @@ __all__ = [
     "CONDITIONS",
     "FPS",
     "SPLIT",
-    "AnnotatorError",
     "Demo",
     "DemoDataError",
     "DemoDataset",
     "DemoWriter",
-    "KeyframeAnnotation",
-    "KeyframeAnnotationError",
-    "KeyframeAnnotator",
     "Keypoints",
-    "VLMEndpointError",
-    "VLMNotConfiguredError",
     "check_dataset",
     "demo_dir",
     "format_ids",
@@ -65,10 +48,7 @@ __all__ = [
     "keyframe_weights",
     "load_calibration",
     "parse_ids",
-    "parse_keyframe_answer",
-    "save_keyframes",
     "split_ids",
     "uniform_indices",
-    "vlm_frame_indices",
     "write_calibration",
 ]

@@ -1,7 +1,6 @@
 """Command line for the demonstration data.
 
     python -m roboreel.demos check <root> <task> <condition> [--split eval] [--cameras front]
-    python -m roboreel.demos annotate <root> <task> <condition> --base-url URL --model NAME
     python -m roboreel.demos synth task=<task> condition=<cond> ids=80-99
 
 Each subcommand is one ``add_<name>(subparsers)`` function in `COMMANDS` that registers
@@ -79,54 +78,6 @@ def add_check(sub) -> None:
     p.add_argument("--keypoints", action="store_true", help="also require keypoints.npz")
     p.add_argument("--calibration", action="store_true", help="also require cameras.json")
     p.set_defaults(func=run_check)
-
-
-def run_annotate(args: argparse.Namespace) -> int:
-    from roboreel.demos.annotate import AnnotatorError, KeyframeAnnotator, save_keyframes
-    from roboreel.demos.dataset import DemoDataset
-
-    annotator = KeyframeAnnotator(
-        base_url=args.base_url,
-        model=args.model,
-        api_key_env=args.api_key_env,
-        timeout_s=args.timeout,
-        camera=args.camera,
-        cache_dir=args.cache_dir,
-    )
-    description = args.description or args.task.replace("_", " ")
-    failures = 0
-    try:
-        data = DemoDataset(args.root, args.task, args.condition, selected_ids(args), [args.camera])
-    except DemoDataError as e:
-        print(e, file=sys.stderr)
-        return 1
-    for demo in data:
-        try:
-            ann = annotator.annotate(demo, description)
-        except AnnotatorError as e:
-            failures += 1
-            print(f"{demo.demo_id:03d}: FAILED: {e}", file=sys.stderr)
-            continue
-        saved = f" -> {save_keyframes(demo, ann, force=args.force)}" if args.save else ""
-        print(
-            f"{demo.demo_id:03d}: {ann.keyframes} ({'cached' if ann.cached else ann.source}){saved}"
-        )
-    return 1 if failures else 0
-
-
-def add_annotate(sub) -> None:
-    p = sub.add_parser("annotate", help="keyframes by a VLM (OpenAI-compatible endpoint)")
-    add_selection(p)
-    p.add_argument("--base-url", default=None, help="e.g. http://localhost:8000/v1")
-    p.add_argument("--model", default="gpt-5.4-mini")
-    p.add_argument("--api-key-env", default="OPENAI_API_KEY")
-    p.add_argument("--timeout", type=float, default=120.0, help="seconds per request")
-    p.add_argument("--camera", default="front")
-    p.add_argument("--description", default=None, help="task description for the prompt")
-    p.add_argument("--cache-dir", default=None, help="cache answers here, not in demo folders")
-    p.add_argument("--save", action="store_true", help="also write keyframes.json")
-    p.add_argument("--force", action="store_true", help="with --save, replace ground truth")
-    p.set_defaults(func=run_annotate)
 
 
 SYNTH_KEYS = {
@@ -211,7 +162,7 @@ def add_synth(sub) -> None:
     p.set_defaults(func=run_synth)
 
 
-COMMANDS: dict[str, Callable] = {"check": add_check, "annotate": add_annotate, "synth": add_synth}
+COMMANDS: dict[str, Callable] = {"check": add_check, "synth": add_synth}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,7 +13,7 @@ simulator share one layout, so every reader works on either. `data.root` points 
         timestamps.json                  {"<camera>": [t_0, ..., t_{T-1}]} seconds
         keyframes.json                   optional: annotated keyframes
         keypoints.npz                    optional (PD): keypoint tracks
-        keyframes.vlm.json               optional: cache of VLM keyframe answers (annotate.py)
+        <step>.vlm.json                  optional: VLM answer caches (roboreel.vlm): keyframes, instruction
 
 Videos: H.264 (yuv420p) RGB MP4, one per camera, all cameras of a demo the same size and
 frame count (frame ``i`` of every camera is the same instant); the real set is 1280x720 at
@@ -42,7 +42,7 @@ keyframes.json::
 
 Sorted, unique frame indices in ``[0, num_frames - 1]``. The stand-in generator writes the
 oracle's phase changes (grasp, release, ...) as ground truth; the VLM answers of
-`annotate.py` live in ``keyframes.vlm.json`` until saved here.
+`roboreel.vlm` live in ``keyframes.vlm.json`` until saved here.
 
 keypoints.npz (PD: DIFT localisation on the first frame, CoTracker tracks, 3-D by the
 calibrated rig)::
@@ -88,7 +88,7 @@ SPLIT = {"train": range(0, 80), "eval": range(80, 100)}
 META = "meta.json"
 TIMESTAMPS = "timestamps.json"
 KEYFRAMES = "keyframes.json"
-KEYFRAMES_VLM = "keyframes.vlm.json"
+VLM_CACHE = "<step>.vlm.json"  # roboreel.vlm: keyframes.vlm.json, instruction.vlm.json
 KEYPOINTS = "keypoints.npz"
 CALIBRATION = "cameras.json"
 

@@ -55,6 +55,8 @@ class PolicyConfig:
     learner: Any = None                # learned policies: what train.py builds (losses, optimiser)
     cameras: Any = None                # learned policies: the robot cameras they read
     train: Any = None                  # learned policies: their paper's steps / batch (train.py's defaults)
+    backend: str | None = None         # pi0.5 family: torch (in process) | openpi (a served checkpoint)
+    server: Any = None                 # served policies: uri, api_key, timeouts
 
 
 @dataclass

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from roboreel.policies.base import Policy
+from roboreel.policies.oracle import OraclePolicy
 from roboreel.policies.reference import ZeroMotionPolicy
 
 
@@ -170,3 +171,21 @@ class DemoEchoPolicy(ZeroMotionPolicy):
 
     def info(self) -> dict:
         return dict(self._shown)
+
+
+class RecordingOracle(OraclePolicy):
+    """The oracle, saving the chunks it returns in each rollout to ``<record_to>/rollout<i>.npz``."""
+
+    def __init__(self, record_to: str):
+        super().__init__()
+        self.record_to = record_to
+
+    def reset(self, episode):
+        super().reset(episode)
+        self.chunks, self._rollout = [], episode.info["rollout"]
+
+    def act(self, obs):
+        chunk = super().act(obs)
+        self.chunks.append(np.asarray(chunk, np.float32))
+        np.savez(f"{self.record_to}/rollout{self._rollout}.npz", *self.chunks)
+        return chunk

@@ -6,6 +6,7 @@ defaults:
   - policy: vid2robot
   - train: default
   - logger: wandb
+  - vlm: default
   - _self_
 
 checkpoints_dir: checkpoints

@@ -142,6 +142,7 @@ class TrainAppConfig:
     train: TrainConfig = field(default_factory=TrainConfig)
     data: DataConfig = field(default_factory=DataConfig)
     logger: Any = None
+    vlm: Any = None                    # the VLM client (conf/vlm): instructions of the VLM + pi0.5 row
     checkpoints_dir: str = "checkpoints"
 
 

@@ -21,7 +21,7 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
     cfg = compose(f"policy={policy}")
     assert cfg.policy.name == policy
     assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference"}
-    if cfg.policy.get("checkpoint"):  # a learned policy: built only from weights train.py wrote
+    if cfg.policy.get("checkpoint") and (cfg.policy.get("backend") or "torch") == "torch":  # learned: weights train.py wrote
         from roboreel.protocol.worker import build
         from roboreel.training import CheckpointError
 

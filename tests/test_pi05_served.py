@@ -20,7 +20,7 @@ from baselines.pi05.fake_server import (
 )
 
 FAST = ("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "task=pick_cube",
-        "env.camera_width=64", "env.camera_height=64", "policy.model.image_size=[64,64]")
+        "env.camera_width=64", "env.camera_height=64", "policy.model.image_size=[64,64]", "policy.backend=openpi")
 
 
 def _records(path):
@@ -92,7 +92,7 @@ def _policy(name, compose, **overrides):
 
     from roboreel.policies.base import EnvSpec
 
-    cfg = compose(f"policy={name}", *(f"{k}={v}" for k, v in overrides.items()))
+    cfg = compose(f"policy={name}", "policy.backend=openpi", *(f"{k}={v}" for k, v in overrides.items()))
     policy = instantiate(cfg.policy.model)
     spec = EnvSpec(num_envs=2, action_low=-np.ones(8), action_high=np.ones(8), proprio_dim=36,
                    cameras=("front", "hand"), image_size=(64, 64), device="cpu", control_freq=30)

@@ -2,25 +2,28 @@
 
 One policy config, two back ends (`policy.backend`):
 
+* ``torch``: pi0.5 in process on LeRobot's pi0 (`model.py`, `net.py`), trained by `train.py`
+  (`learner.py`) and evaluated by `policy.py`;
 * ``openpi``: a checkpoint served by openpi, spoken to through `openpi-client` (`served.py`).
-* ``torch``: pi0.5 in process on LeRobot's pi0 (not built yet: `make_policy` says so).
 
 `inputs.py` holds what both back ends show the model (demo frames, prompt, state).
 """
 
 from __future__ import annotations
 
-BACKENDS = ("openpi", "torch")
+BACKENDS = ("torch", "openpi")
+SERVED_ONLY = ("uri", "api_key", "connect_timeout_s", "timeout_s", "obs_keys", "image_size", "state")
+TORCH_ONLY = ("checkpoint", "condition", "allow_visual_mismatch")
 
 
-def make_policy(backend: str = "openpi", **kwargs):
+def make_policy(backend: str = "torch", **kwargs):
     """The pi0.5 policy for `backend` (the `_target_` of the family's policy configs)."""
     if backend == "openpi":
         from baselines.pi05.served import ServedPi05Policy
 
-        return ServedPi05Policy(**kwargs)
+        return ServedPi05Policy(**{k: v for k, v in kwargs.items() if k not in TORCH_ONLY})
     if backend == "torch":
-        raise NotImplementedError(
-            "policy.backend=torch (pi0.5 in process on LeRobot's pi0, trained by train.py) is not built yet; "
-            "evaluate a checkpoint served by openpi with policy.backend=openpi policy.server.uri=ws://HOST:8000")
+        from baselines.pi05.policy import Pi05Policy
+
+        return Pi05Policy(**{k: v for k, v in kwargs.items() if k not in SERVED_ONLY})
     raise ValueError(f"unknown pi0.5 backend {backend!r}; known: {', '.join(BACKENDS)}")

@@ -1,5 +1,5 @@
-# pi0.5 given the task's written description (a reference row: it still runs with no VLM).
-# Language-conditioned, so no demo video is sent.
+# pi0.5 given the task's written description (a reference row: it runs with no VLM).
+# Language-conditioned: no demo video, so no demonstration prefix.
 defaults:
   - vid_pi05_uniform
   - _self_

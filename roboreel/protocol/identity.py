@@ -24,6 +24,20 @@ HASH_EXCLUDED = (
     "policy.model.pretrained", "checkpoints_dir",
 )
 GPU_EXECUTORS = ("gpu",)
+# Where a policy reaches a server (a served checkpoint, the VLM of its instructions) and how
+# patiently: another port or timeout never changes what is asked or answered (the answers are
+# cached by model and prompt), so these keys are dropped wherever they sit inside `policy`.
+ENDPOINT_KEYS = frozenset({"uri", "base_url", "api_key", "api_key_env", "timeout_s", "connect_timeout_s",
+                           "max_retries", "config_hint"})
+
+
+def without_endpoints(tree):
+    """`tree` (plain containers) with every `ENDPOINT_KEYS` entry removed, at any depth."""
+    if isinstance(tree, dict):
+        return {k: without_endpoints(v) for k, v in tree.items() if k not in ENDPOINT_KEYS}
+    if isinstance(tree, list):
+        return [without_endpoints(v) for v in tree]
+    return tree
 
 
 def _drop(tree: dict, dotted: str) -> None:
@@ -48,6 +62,8 @@ def config_hash(cfg: DictConfig) -> str:
     executor = (c.get("eval") or {}).get("executor", "serial")
     for dotted in HASH_EXCLUDED:
         _drop(c, dotted)
+    if "policy" in c:
+        c["policy"] = without_endpoints(c["policy"])
     if isinstance(c.get("task"), dict) and "id" in c["task"]:
         c["task"]["max_episode_steps"] = horizon(cfg)
     if executor in GPU_EXECUTORS:

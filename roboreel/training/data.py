@@ -183,6 +183,7 @@ class TaskData:
     signature: dict
     fingerprint: list = field(default_factory=list)
     prompt_depth: dict[int, np.ndarray] = field(default_factory=dict)
+    prompt_demos: dict = field(default_factory=dict)  # demo id -> Demo (keyframes, the VLM's cache)
 
 
 def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None,
@@ -203,7 +204,10 @@ def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episo
     depth = load_prompt_depth(task, selection, prompt_camera, size) if prompt_camera in depth_cameras else {}
     fingerprint = [[task, e.name, e.seed, e.steps, float(e.actions.sum())] for e in episodes]
     fingerprint += [[task, f"demo{i}", int(len(v))] for i, v in sorted(prompts.items())]
-    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint, depth)
+    from roboreel.protocol.training import open_training_demos
+
+    demos = {d.demo_id: d for d in open_training_demos(selection, task, cameras=(prompt_camera,))}
+    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint, depth, demos)
 
 
 def load_prompts(task: str, selection, camera: str, size) -> dict[int, np.ndarray]:

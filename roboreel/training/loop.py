@@ -13,7 +13,8 @@ The learner contract:
 * ``batch(data, rng, batch_size) -> dict`` of numpy arrays (the only use of `rng`);
 * ``loss(model, batch) -> (scalar tensor, {name: float})``;
 * ``optimizer(model, steps) -> (torch optimiser, LR scheduler)``;
-* ``ema_power``: None, or the power of the EMA warm-up (LeRobot's diffusion schedule);
+* ``ema_power``: None, or the power of the EMA warm-up (LeRobot's diffusion schedule); or
+  ``ema_decay``: a constant EMA decay (openpi's);
 * ``model_args() -> dict``: what `build_model` needs again at evaluation.
 """
 
@@ -39,9 +40,10 @@ RESUMABLE_KEYS = ("steps", "checkpoint_every", "log_every", "threads", "overwrit
 
 class EMA:
     """Exponential moving average of a model's weights, with the warm-up of diffusers'
-    EMAModel: decay = 1 - (1 + step) ** -power, capped at `max_decay`."""
+    EMAModel: decay = 1 - (1 + step) ** -power, capped at `max_decay`; with no `power`, a
+    constant `max_decay` (openpi's EMA)."""
 
-    def __init__(self, model: torch.nn.Module, power: float = 0.75, max_decay: float = 0.9999):
+    def __init__(self, model: torch.nn.Module, power: float | None = 0.75, max_decay: float = 0.9999):
         import copy
 
         self.model = copy.deepcopy(model).eval().requires_grad_(False)
@@ -50,7 +52,7 @@ class EMA:
     @torch.no_grad()
     def update(self, model: torch.nn.Module) -> None:
         self.step += 1
-        decay = min(self.max_decay, 1 - (1 + self.step) ** -self.power)
+        decay = self.max_decay if self.power is None else min(self.max_decay, 1 - (1 + self.step) ** -self.power)
         for e, p in zip(self.model.parameters(), model.parameters(), strict=True):
             e.lerp_(p.detach(), 1 - decay)
         for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
@@ -84,8 +86,10 @@ def tasks_of(cfg: DictConfig) -> list[str]:
 
 def comparable(config: dict) -> dict:
     """The part of a resolved config that must match for a run to resume another."""
+    from roboreel.protocol.identity import without_endpoints
+
     train = {k: v for k, v in config["train"].items() if k not in RESUMABLE_KEYS}
-    return dict(policy=config["policy"], train=train, suite=config["suite"]["train_condition"])
+    return dict(policy=without_endpoints(config["policy"]), train=train, suite=config["suite"]["train_condition"])
 
 
 class Trainer:
@@ -110,8 +114,8 @@ class Trainer:
         self.device = train_device(cfg.train.device)
         self.model = self.learner.build_model(self.data.stats, self.tasks).to(self.device)
         self.opt, self.sched = self.learner.optimizer(self.model, int(cfg.train.steps))
-        power = getattr(self.learner, "ema_power", None)
-        self.ema = EMA(self.model, power) if power else None
+        power, decay = getattr(self.learner, "ema_power", None), getattr(self.learner, "ema_decay", None)
+        self.ema = EMA(self.model, power) if power else EMA(self.model, None, decay) if decay else None
         self.step = 0
         self.logger = build(cfg.logger, out_dir=str(self.out))
 

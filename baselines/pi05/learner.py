@@ -1,0 +1,108 @@
+"""Training the in-process pi0.5 (the `policy.learner` of the pi0.5 family, backend=torch).
+
+A sample is robot step t of a training trajectory: the front and wrist frames and the joint
+state at t, the actions t .. t+H-1 (past the end, the last one repeated and masked out of the
+loss, as LeRobot's `action_is_pad`), and the prompt. The video-conditioned rows pair it with a
+random training video of the same task, shown as the evaluation shows one (`inputs.DemoFrames`:
+uniform, or around that video's keyframes); the language rows take the task's description or
+the VLM's instruction for that video (`inputs.Prompt`, through the VLM cache).
+
+Optimisation (the paper's video-conditioned pi0.5): AdamW betas (0.9, 0.95), eps 1e-8, weight
+decay 1e-10, gradients clipped at 1.0 (`train.grad_clip`), cosine from `lr` after `warmup_steps`
+down to `lr` x `final_lr_ratio`, EMA 0.999.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import torch
+
+from baselines.pi05.inputs import DemoFrames, Prompt
+from baselines.pi05.net import Pi05Net
+from baselines.pi05.tokenizer import build_word_tokenizer
+from roboreel.collect.lerobot_export import task_description
+
+
+class Pi05Learner:
+    """What `roboreel.training.loop` needs (see its learner contract).
+
+    Args:
+        net: `Pi05Net` arguments (size, chunk, num_steps, grid, pos_dim, max_tokens, ...).
+        prompt: an `inputs.Prompt` (fixed, description or instruction).
+        demo: an `inputs.DemoFrames`, or None for the language-conditioned rows.
+        cameras: the robot cameras; image_size: their size in the training set.
+        lr, warmup_steps, final_lr_ratio, weight_decay: the optimiser and schedule.
+        pretrained: a local folder with a real tokenizer (and, later, released weights).
+    """
+
+    prompt_camera = "front"
+    ema_decay = 0.999
+
+    def __init__(self, net: dict, prompt: Prompt | None = None, demo: DemoFrames | None = None,
+                 cameras=("front", "hand"), image_size: int = 224, lr: float = 5e-5, warmup_steps: int = 1000,
+                 final_lr_ratio: float = 0.1, weight_decay: float = 1e-10, pretrained: str | None = None):
+        self.net_args, self.prompt, self.demo = dict(net), prompt or Prompt(), demo
+        self.cameras, self.image_size = tuple(cameras), (int(image_size), int(image_size))
+        self.lr, self.warmup, self.final, self.wd = lr, int(warmup_steps), final_lr_ratio, weight_decay
+        self.pretrained = pretrained
+        self.weights_note = "random init (no pi05_base weights given)"
+        self.tokenizer_json = None
+
+    def model_args(self) -> dict:
+        return dict(net=self.net_args, cameras=list(self.cameras), image_size=self.image_size[0],
+                    tokenizer_json=self.tokenizer_json, video=self.demo is not None,
+                    prompt_camera=self.prompt_camera, pretrained=self.pretrained)
+
+    def build_model(self, stats: dict, tasks: list[str]) -> Pi05Net:
+        texts = [self.prompt.text, *(task_description(t) for t in tasks)]
+        self.tokenizer_json = build_word_tokenizer(texts)
+        if self.pretrained:
+            self.weights_note = f"tokenizer from {self.pretrained}; weights random init (pi05_base loading not built)"
+        return Pi05Net(tokenizer_json=self.tokenizer_json, stats=stats, video=self.demo is not None,
+                       cameras=self.cameras, pretrained=self.pretrained, **self.net_args)
+
+    def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
+        chunk = int(self.net_args.get("chunk", 50))
+        images = {c: [] for c in self.cameras}
+        proprio, actions, pad, prompts, frames, ids = [], [], [], [], [], []
+        for k, j, t in data.draw(rng, batch_size):
+            d = data.data[k]
+            ep = d.episodes[j]
+            for c in self.cameras:
+                images[c].append(ep.frames[c][t])
+            proprio.append(ep.proprio[t])
+            steps = np.arange(t, t + chunk)
+            actions.append(ep.actions[np.clip(steps, None, ep.steps - 1)])
+            pad.append(steps >= ep.steps)
+            demo_id = list(d.prompts)[rng.integers(0, len(d.prompts))]
+            demo = d.prompt_demos[demo_id]
+            prompts.append(self.prompt(SimpleNamespace(description=task_description(d.task), demo=demo)))
+            if self.demo is not None:
+                idx = self.demo.indices(demo, int(rng.integers(0, 2**31)))
+                frames.append(d.prompts[demo_id][idx])
+                ids.append(idx)
+        out = dict(images={c: np.stack(v) for c, v in images.items()}, proprio=np.stack(proprio),
+                   actions=np.stack(actions), pad=np.stack(pad), prompts=prompts)
+        out["demo"] = (np.stack(frames), np.stack(ids)) if frames else None
+        return out
+
+    def optimizer(self, model: Pi05Net, steps: int):
+        opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=self.lr,
+                                betas=(0.9, 0.95), eps=1e-8, weight_decay=self.wd)
+        warm, final = max(1, self.warmup), self.final
+
+        def factor(s: int) -> float:
+            if s < warm:
+                return (s + 1) / warm
+            progress = min(1.0, (s - warm) / max(1, steps - warm))
+            return final + (1 - final) * 0.5 * (1 + math.cos(math.pi * progress))
+
+        return opt, torch.optim.lr_scheduler.LambdaLR(opt, factor)
+
+    def loss(self, model: Pi05Net, batch: dict) -> tuple[torch.Tensor, dict]:
+        loss = model.loss(batch["images"], batch["proprio"], batch["prompts"], batch["actions"], batch["pad"],
+                          batch["demo"])
+        return loss, {}

@@ -1,0 +1,93 @@
+"""pi0.5 in process (backend=torch): sizes, training, checkpoint reload, cells through run.py."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import roboreel
+from tests.conftest import _tiny, eval_overrides
+
+TINY = ["vid_pi05_uniform_tiny", "vid_pi05_keyframes_tiny", "expert_pi05_tiny", "vlm_pi05_tiny"]
+STEPS = 4
+INSTRUCTION = "Lift the blue cube."
+
+
+@pytest.fixture(scope="module")
+def vlm_endpoint():
+    """A fake VLM writing the same instruction for every video (training and evaluation)."""
+    from roboreel.vlm import FakeEndpoint, Reply
+
+    with FakeEndpoint(responder=lambda body: Reply(INSTRUCTION), lifetime_s=900) as fake:
+        yield fake
+
+
+@pytest.fixture(scope="module")
+def trained(standin_data, compose_train, tmp_path_factory, vlm_endpoint):
+    """``trained(name) -> (data root, checkpoints dir, trainer)``: each tiny preset trained once a module."""
+    done = {}
+
+    def get(name):
+        if name not in done:
+            with pytest.MonkeyPatch.context() as mp:  # the VLM row's training videos get instructions
+                mp.setenv("ROBOREEL_VLM_BASE_URL", vlm_endpoint.url)
+                done[name] = _tiny(name, STEPS, standin_data, compose_train, tmp_path_factory)
+        return done[name]
+
+    return get
+
+
+def test_full_preset_has_pi05s_size_without_allocating():
+    from baselines.pi05.model import Pi05Size, build_flow
+
+    with torch.device("meta"):
+        flow = build_flow(Pi05Size(), vocab=257152, chunk=50, action_dim=32, num_steps=10, video=True)
+    total = sum(p.numel() for p in flow.parameters())
+    encoder = sum(p.numel() for p in flow.demo_encoder.parameters())
+    print(f"pi0.5 full preset: {total / 1e9:.3f} B parameters (pi0.5: about 3.3 B); demo encoder {encoder / 1e6:.2f} M "
+          "(the paper: about 6.5 M)")
+    assert abs(total / 3.3e9 - 1) < 0.05 and encoder == 6_359_808
+    assert all(p.device.type == "meta" for p in flow.parameters())
+
+
+@pytest.mark.parametrize("name", TINY)
+def test_tiny_trains_and_reloads_to_equal_outputs(name, trained):
+    from baselines.pi05.policy import load_net
+    from roboreel.training import checkpoint as ckpt_io
+
+    _, ckpts, trainer = trained(name)
+    ckpt = ckpt_io.load(ckpts / f"{name}/ND/last.pt")
+    assert ckpt["step"] == STEPS and ckpt["weights"].startswith("random init")
+    batch = trainer.learner.batch(trainer.data, np.random.default_rng(5), 3)
+    if name.startswith("vlm"):
+        assert batch["prompts"] == [INSTRUCTION] * 3
+    elif name.startswith("expert"):
+        assert batch["prompts"] == ["Lift the cube above the table."] * 3
+    else:
+        assert batch["demo"][0].shape[:2] == (3, 8) and batch["prompts"] == ["complete the task"] * 3
+    noise = torch.randn(3, 8, 8, generator=torch.Generator().manual_seed(0))
+
+    def chunk(net):
+        return net.act(batch["images"], batch["proprio"], batch["prompts"], batch["demo"], noise.clone())
+
+    reloaded = load_net(ckpt)
+    assert np.array_equal(chunk(trainer.ema.model.eval()), chunk(reloaded))
+    assert chunk(reloaded).shape == (3, 8, 8)
+
+
+@pytest.mark.parametrize("name", ["vid_pi05_uniform_tiny", "vlm_pi05_tiny"])
+def test_two_rollout_cell_through_run_py(name, trained, compose, tmp_path, vlm_endpoint):
+    root, ckpts, _ = trained(name)
+    cfg = compose(*eval_overrides(root, ckpts, tmp_path, "eval.rollouts=2", "task.max_episode_steps=10",
+                                  f"vlm.endpoint.base_url={vlm_endpoint.url}", policy=name))
+    roboreel.run(cfg)
+    recs = [json.loads(x) for x in (tmp_path / f"ND/{name}/pick_cube/run0.jsonl").read_text().splitlines()]
+    assert len(recs) == 2 and all(r["error"] is None and r["steps"] == 10 for r in recs)
+    assert recs[0]["versions"]["policy_checkpoint_step"] == STEPS and recs[0]["demo_id"] == 80
+    from roboreel.results import aggregate_results
+
+    frame = aggregate_results(tmp_path, expected_runs=1, expected_rollouts=2, charts=False)["ND"]
+    assert list(frame["policy"]) == [name] and "tiny preset): the tiny preset" in (tmp_path / "ND/table.tex").read_text()

@@ -118,3 +118,36 @@ def tiny_learned(request):
     """Each tiny learned baseline, trained once a session: (policy name, root, checkpoints, trainer)."""
     fixture = {"vid2robot_tiny": "tiny_vid2robot", "uniskill_tiny": "tiny_uniskill"}[request.param]
     return (request.param, *request.getfixturevalue(fixture))
+
+
+def sub_env0_outcomes(cfg, root):
+    """Sub-env 0's outcome (bank entry 0, training video 0) batched beside sub-env 1 shown video 1,
+    then beside sub-env 1 shown video 80: equal outcomes mean a policy keeps its state per sub-env."""
+    from roboreel.demos.dataset import DemoDataset
+    from roboreel.policies.base import Episode
+    from roboreel.protocol.cell import RolloutSpec
+    from roboreel.protocol.rollout import RolloutLoop
+    from roboreel.protocol.simenvs import CPUEnvs
+    from roboreel.protocol.worker import build, build_env
+
+    cams = ("front", "hand")
+    envs = CPUEnvs([build_env(cfg, cams), build_env(cfg, cams)], cams)
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    demos = DemoDataset(root / "human", "pick_cube", "ND", split=[0, 1, 80])
+    specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
+
+    def sub_env0(other_demo: int):
+        policy = build(cfg.policy.model)
+        spec = envs.spec("pick_cube", 12)
+        policy.setup(spec)
+
+        def episode(s, i):
+            return Episode(task="pick_cube", description="", demo=demos[0 if s.rollout == 0 else other_demo],
+                           action_space=spec.action_space(), seed=bank.entry(s.bank_entry).seed)
+
+        return dict(RolloutLoop(envs, policy, bank.entry, episode).run(specs))[specs[0]]
+
+    try:
+        return sub_env0(1), sub_env0(80)
+    finally:
+        envs.close()

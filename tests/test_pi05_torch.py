@@ -91,3 +91,15 @@ def test_two_rollout_cell_through_run_py(name, trained, compose, tmp_path, vlm_e
 
     frame = aggregate_results(tmp_path, expected_runs=1, expected_rollouts=2, charts=False)["ND"]
     assert list(frame["policy"]) == [name] and "tiny preset): the tiny preset" in (tmp_path / "ND/table.tex").read_text()
+
+
+def test_state_and_noise_are_per_sub_env(trained, compose):
+    """The batched contract's policy-isolation check: sub-env 0's rollout is the same whatever
+    video sub-env 1 is shown (its demo prefix and its flow noise are its own)."""
+    from tests.conftest import sub_env0_outcomes
+
+    root, ckpts, _ = trained("vid_pi05_uniform_tiny")
+    cfg = compose(*eval_overrides(root, ckpts, "/tmp/unused", "task.max_episode_steps=12",
+                                  policy="vid_pi05_uniform_tiny"))
+    a, b = sub_env0_outcomes(cfg, root)
+    assert a.error is None and a.action_sha256 == b.action_sha256 and a.final_state_sha256 == b.final_state_sha256

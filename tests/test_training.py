@@ -17,7 +17,7 @@ import torch
 import roboreel
 from roboreel.training import CheckpointError, LeakageError, TrainingDataError
 from roboreel.training.loggers import read_metrics
-from tests.conftest import REPO, TINY_STEPS, eval_overrides, train_overrides
+from tests.conftest import REPO, TINY_STEPS, eval_overrides, sub_env0_outcomes, train_overrides
 
 
 def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
@@ -163,36 +163,9 @@ def test_two_rollout_cell_through_run_py_writes_records_and_a_table(tiny_learned
 def test_learned_policy_state_is_per_sub_env(tiny_learned, compose):
     """Batched over two sub-envs, what sub-env 0 does never depends on the video sub-env 1 is shown
     (the batched contract's policy-isolation check, for each learned baseline)."""
-    from roboreel.demos.dataset import DemoDataset
-    from roboreel.policies.base import Episode
-    from roboreel.protocol.cell import RolloutSpec
-    from roboreel.protocol.rollout import RolloutLoop
-    from roboreel.protocol.simenvs import CPUEnvs
-    from roboreel.protocol.worker import build, build_env
-
     name, root, ckpts, _ = tiny_learned
     cfg = compose(*eval_overrides(root, ckpts, "/tmp/unused", "task.max_episode_steps=12", policy=name))
-    cams = ("front", "hand")
-    envs = CPUEnvs([build_env(cfg, cams), build_env(cfg, cams)], cams)
-    bank = build(cfg.bank, task="pick_cube", distract=False)
-    demos = DemoDataset(root / "human", "pick_cube", "ND", split=[0, 1, 80])
-    specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
-
-    def sub_env0(other_demo: int):
-        policy = build(cfg.policy.model)
-        spec = envs.spec("pick_cube", 12)
-        policy.setup(spec)
-
-        def episode(s, i):
-            return Episode(task="pick_cube", description="", demo=demos[0 if s.rollout == 0 else other_demo],
-                           action_space=spec.action_space(), seed=bank.entry(s.bank_entry).seed)
-
-        return dict(RolloutLoop(envs, policy, bank.entry, episode).run(specs))[specs[0]]
-
-    try:
-        a, b = sub_env0(1), sub_env0(80)
-    finally:
-        envs.close()
+    a, b = sub_env0_outcomes(cfg, root)
     assert a.error is None and a.action_sha256 == b.action_sha256 and a.final_state_sha256 == b.final_state_sha256
 
 

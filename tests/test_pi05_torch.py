@@ -103,3 +103,32 @@ def test_state_and_noise_are_per_sub_env(trained, compose):
                                   policy="vid_pi05_uniform_tiny"))
     a, b = sub_env0_outcomes(cfg, root)
     assert a.error is None and a.action_sha256 == b.action_sha256 and a.final_state_sha256 == b.final_state_sha256
+
+
+def test_pretrained_lerobot_layout_loads_into_a_fresh_model(trained, tmp_path):
+    """A checkpoint in LeRobot's pi0.5 layout (a trained tiny model written under LeRobot's names)
+    loads through policy.pretrained into a freshly initialised model, which then acts identically."""
+    from safetensors.torch import save_file
+
+    from baselines.pi05.net import Pi05Net
+    from baselines.pi05.policy import load_net
+    from roboreel.training import checkpoint as ckpt_io
+
+    _, ckpts, trainer = trained("expert_pi05_tiny")
+    ckpt = ckpt_io.load(ckpts / "expert_pi05_tiny/ND/last.pt")
+    source = load_net(ckpt)
+
+    def lerobot_name(key):
+        return "model." + key[len("flow."):].replace(".inner.", ".").replace(".modulation.", ".dense.")
+
+    tensors = {lerobot_name(k): v.clone().contiguous() for k, v in source.state_dict().items() if k.startswith("flow.")}
+    save_file(tensors, str(tmp_path / "model.safetensors"))
+    args = ckpt["model_args"]
+    torch.manual_seed(123)  # another initialisation than the source's
+    fresh = Pi05Net(tokenizer_json=args["tokenizer_json"], stats=ckpt["stats"], video=False, cameras=args["cameras"],
+                    pretrained=str(tmp_path), **args["net"]).eval()
+    assert fresh.weights_note == f"pi0.5 weights from {tmp_path / 'model.safetensors'}"
+    batch = trainer.learner.batch(trainer.data, np.random.default_rng(2), 2)
+    noise = torch.randn(2, 8, 8, generator=torch.Generator().manual_seed(1))
+    out = [net.act(batch["images"], batch["proprio"], batch["prompts"], None, noise.clone()) for net in (source, fresh)]
+    assert np.array_equal(*out)

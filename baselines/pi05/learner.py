@@ -35,7 +35,7 @@ class Pi05Learner:
         demo: an `inputs.DemoFrames`, or None for the language-conditioned rows.
         cameras: the robot cameras; image_size: their size in the training set.
         lr, warmup_steps, final_lr_ratio, weight_decay: the optimiser and schedule.
-        pretrained: a local folder with a real tokenizer (and, later, released weights).
+        pretrained: a local folder: PaliGemma's tokenizer and LeRobot's pi0.5 ``model.safetensors``.
     """
 
     prompt_camera = "front"
@@ -59,10 +59,10 @@ class Pi05Learner:
     def build_model(self, stats: dict, tasks: list[str]) -> Pi05Net:
         texts = [self.prompt.text, *(task_description(t) for t in tasks)]
         self.tokenizer_json = build_word_tokenizer(texts)
-        if self.pretrained:
-            self.weights_note = f"tokenizer from {self.pretrained}; weights random init (pi05_base loading not built)"
-        return Pi05Net(tokenizer_json=self.tokenizer_json, stats=stats, video=self.demo is not None,
-                       cameras=self.cameras, pretrained=self.pretrained, **self.net_args)
+        net = Pi05Net(tokenizer_json=self.tokenizer_json, stats=stats, video=self.demo is not None,
+                      cameras=self.cameras, pretrained=self.pretrained, **self.net_args)
+        self.weights_note = net.weights_note
+        return net
 
     def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
         chunk = int(self.net_args.get("chunk", 50))

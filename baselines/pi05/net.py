@@ -9,6 +9,8 @@ actions (absolute joint targets) min-max normalised to [-1, 1], padded to `max_a
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import torch
 from torch import nn
@@ -16,6 +18,7 @@ from torch import nn
 from baselines.pi05.model import Pi05Size, build_flow
 from baselines.pi05.state_prompt import state_prompt
 from baselines.pi05.tokenizer import load_tokenizer, tokenize
+from baselines.pi05.weights import load_pretrained
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
 
 STATE = PROPRIO_LAYOUT["qpos"]
@@ -40,12 +43,14 @@ class Pi05Net(nn.Module):
         grid, pos_dim: the demo tokens' pooled grid and position-embedding size.
         max_tokens: the prompt's token budget (the state makes it long).
         cameras: the robot cameras, in image order.
+        pretrained: a local folder: its tokenizer, and its ``model.safetensors`` (LeRobot's pi0.5
+            layout, `weights.py`) unless `load_weights` is False (a checkpoint follows).
     """
 
     def __init__(self, size: dict, tokenizer_json: str | None, stats: dict, chunk: int = 50,
                  max_action_dim: int = 32, num_steps: int = 10, video: bool = True, grid: int = 4,
                  pos_dim: int = 768, max_tokens: int = 200, cameras=("front", "hand"),
-                 train_expert_only: bool = False, pretrained: str | None = None):
+                 train_expert_only: bool = False, pretrained: str | None = None, load_weights: bool = True):
         super().__init__()
         self.tokenizer = load_tokenizer(tokenizer_json, pretrained)
         self.size = Pi05Size(**size)
@@ -56,6 +61,9 @@ class Pi05Net(nn.Module):
         for name, value in (("action_lo", stats["action_min"]), ("action_hi", stats["action_max"]),
                             ("state_lo", stats["proprio_min"][STATE]), ("state_hi", stats["proprio_max"][STATE])):
             self.register_buffer(name, torch.as_tensor(np.asarray(value, np.float32)))
+        self.weights_note = "random init (no pi05_base weights given)"
+        if pretrained and load_weights and (Path(pretrained).expanduser() / "model.safetensors").is_file():
+            self.weights_note = load_pretrained(self, pretrained)
 
     @property
     def video(self) -> bool:

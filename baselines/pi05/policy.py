@@ -25,7 +25,7 @@ def load_net(ckpt: dict) -> Pi05Net:
     """The model a `train.py` checkpoint holds (its EMA weights when it has them), on the CPU."""
     args = ckpt["model_args"]
     net = Pi05Net(tokenizer_json=args["tokenizer_json"], stats=ckpt["stats"], video=args["video"],
-                  cameras=args["cameras"], pretrained=args.get("pretrained"), **args["net"])
+                  cameras=args["cameras"], pretrained=args.get("pretrained"), load_weights=False, **args["net"])
     net.load_state_dict((ckpt.get("ema") or {}).get("model") or ckpt["model"])
     return net.eval().requires_grad_(False)
 

@@ -97,8 +97,8 @@ def _tiny(policy, steps, standin_data, compose_train, tmp_path_factory):
 
 
 # Steps of each tiny preset's shared run (a checkpoint every 10); the kill-and-resume test
-# replays it. UniSkill's step costs ~5x Vid2Robot's (its ResNet-18), hence fewer.
-TINY_STEPS = {"vid2robot_tiny": 30, "uniskill_tiny": 20}
+# replays it. UniSkill's step costs ~25x Vid2Robot's (its ResNet-18), hence fewer.
+TINY_STEPS = {"vid2robot_tiny": 30, "uniskill_tiny": 12}
 
 
 @pytest.fixture(scope="session")
@@ -109,7 +109,7 @@ def tiny_vid2robot(standin_data, compose_train, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def tiny_uniskill(standin_data, compose_train, tmp_path_factory):
-    """The tiny UniSkill trained 20 steps on `standin_data`: (data root, checkpoints dir, trainer)."""
+    """The tiny UniSkill trained 12 steps on `standin_data`: (data root, checkpoints dir, trainer)."""
     return _tiny("uniskill_tiny", TINY_STEPS["uniskill_tiny"], standin_data, compose_train, tmp_path_factory)
 
 

@@ -56,27 +56,3 @@ def test_discretised_state_prompt_by_hand():
     assert discretise_state(s).tolist() == [0, 1, 128, 192, 255, 255, 0]
     assert state_prompt("pick_cube\nnow", np.array([0.0, -1.0])) == "Task: pick cube now, State: 128 0;\nAction: "
 
-
-def test_lerobot_pi05_manifest_maps_onto_the_full_preset():
-    """Every key of LeRobot's pi05_base layout (the committed manifest, read from its code) has a
-    place of the same shape in our full preset, and every parameter but the demo encoder is covered."""
-    from baselines.pi05.model import Pi05Size, build_flow
-    from baselines.pi05.weights import WeightsError, check, manifest
-
-    with torch.device("meta"):
-        flow = build_flow(Pi05Size(), vocab=257152, chunk=50, action_dim=32, num_steps=10, video=True)
-    ours = {f"flow.{k}": list(v.shape) for k, v in flow.state_dict().items()}
-    keys = manifest()
-    mapping = check(keys, ours)
-    assert len(mapping) == len(keys) - 1  # the expert's lm_head is dropped
-    assert {k for k in ours if k not in set(mapping.values())} == {
-        f"flow.demo_encoder.{n}" for n in ("pos.weight", "pos.bias", "joint.weight", "joint.bias")}
-    bad = dict(keys)
-    bad["model.time_mlp_in.weight"] = [1024, 7]
-    with pytest.raises(WeightsError, match=r"another shape.*time_mlp_in.weight \[1024, 7\] vs \[1024, 1024\]"):
-        check(bad, ours)
-    with pytest.raises(WeightsError, match="no place in this model: model.extra.weight"):
-        check({**keys, "model.extra.weight": [1]}, ours)
-    del bad["model.time_mlp_in.weight"]
-    with pytest.raises(WeightsError, match="not in the checkpoint: flow.time_mlp_in.weight"):
-        check(bad, ours)

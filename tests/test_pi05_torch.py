@@ -40,17 +40,45 @@ def trained(standin_data, compose_train, tmp_path_factory, vlm_endpoint):
     return get
 
 
-def test_full_preset_has_pi05s_size_without_allocating():
+@pytest.fixture(scope="module")
+def full_flow():
+    """The full preset (the video-conditioned pi0.5 at the paper's size), built on the meta device."""
     from baselines.pi05.model import Pi05Size, build_flow
 
     with torch.device("meta"):
-        flow = build_flow(Pi05Size(), vocab=257152, chunk=50, action_dim=32, num_steps=10, video=True)
+        return build_flow(Pi05Size(), vocab=257152, chunk=50, action_dim=32, num_steps=10, video=True)
+
+
+def test_full_preset_has_pi05s_size_without_allocating(full_flow):
+    flow = full_flow
     total = sum(p.numel() for p in flow.parameters())
     encoder = sum(p.numel() for p in flow.demo_encoder.parameters())
     print(f"pi0.5 full preset: {total / 1e9:.3f} B parameters (pi0.5: about 3.3 B); demo encoder {encoder / 1e6:.2f} M "
           "(the paper: about 6.5 M)")
     assert abs(total / 3.3e9 - 1) < 0.05 and encoder == 6_359_808
     assert all(p.device.type == "meta" for p in flow.parameters())
+
+
+def test_lerobot_pi05_manifest_maps_onto_the_full_preset(full_flow):
+    """Every key of LeRobot's pi05_base layout (the committed manifest, read from its code) has a
+    place of the same shape in our full preset, and every parameter but the demo encoder is covered."""
+    from baselines.pi05.weights import WeightsError, check, manifest
+
+    ours = {f"flow.{k}": list(v.shape) for k, v in full_flow.state_dict().items()}
+    keys = manifest()
+    mapping = check(keys, ours)
+    assert len(mapping) == len(keys) - 1  # the expert's lm_head is dropped
+    assert {k for k in ours if k not in set(mapping.values())} == {
+        f"flow.demo_encoder.{n}" for n in ("pos.weight", "pos.bias", "joint.weight", "joint.bias")}
+    bad = dict(keys)
+    bad["model.time_mlp_in.weight"] = [1024, 7]
+    with pytest.raises(WeightsError, match=r"another shape.*time_mlp_in.weight \[1024, 7\] vs \[1024, 1024\]"):
+        check(bad, ours)
+    with pytest.raises(WeightsError, match="no place in this model: model.extra.weight"):
+        check({**keys, "model.extra.weight": [1]}, ours)
+    del bad["model.time_mlp_in.weight"]
+    with pytest.raises(WeightsError, match="not in the checkpoint: flow.time_mlp_in.weight"):
+        check(bad, ours)
 
 
 @pytest.mark.parametrize("name", TINY)

@@ -68,23 +68,23 @@ def _train_cmd(root, ckpts, *extra, policy="vid2robot_tiny"):
 
 def test_sigkilled_training_resumes_to_the_same_losses(tiny_learned, tmp_path):
     """Killed mid-run (SIGKILL), a run resumes from its last checkpoint and logs the losses of
-    the uninterrupted run (the shared tiny run: TINY_STEPS steps, a checkpoint every 10)."""
+    the uninterrupted run (the shared tiny run: TINY_STEPS steps; here a checkpoint every 5)."""
     name, root, _, trainer = tiny_learned
     steps = TINY_STEPS[name]
     reference = {r["step"]: r["loss"] for r in read_metrics(trainer.out)}
-    args = (f"train.steps={steps}", "train.checkpoint_every=10", "train.log_every=1")
+    args = (f"train.steps={steps}", "train.checkpoint_every=5", "train.log_every=1")
     proc = subprocess.Popen(_train_cmd(root, tmp_path, *args, policy=name),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     out = tmp_path / name / "ND"
     deadline = time.time() + 300
-    while time.time() < deadline and not any(r["step"] >= 12 for r in read_metrics(out)):
+    while time.time() < deadline and not any(r["step"] >= 7 for r in read_metrics(out)):
         assert proc.poll() is None, "training ended before it could be killed"
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     killed_at = max(r["step"] for r in read_metrics(out))
     saved = torch.load(out / "last.pt", weights_only=False)["step"]
-    assert 12 <= killed_at < steps and saved in (10, 20) and saved <= killed_at
+    assert 7 <= killed_at < steps and saved in (5, 10) and saved <= killed_at
     done = subprocess.run(_train_cmd(root, tmp_path, *args, policy=name), capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     resumed = {r["step"]: r["loss"] for r in read_metrics(out)}

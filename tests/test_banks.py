@@ -128,9 +128,11 @@ def _solve_sample(key: str, which) -> None:
     env.close()
 
 
-@pytest.mark.parametrize("key", SHIPPED)
+@pytest.mark.parametrize("key", [pytest.param(k, marks=pytest.mark.slow) if k.endswith("distract") else k
+                                 for k in SHIPPED])
 def test_oracle_solves_one_entry_of_every_shipped_bank(key):
-    """One entry a bank, first / middle / last in turn over the banks (the slow test solves all three)."""
+    """One entry a bank, first / middle / last in turn over the banks (the slow test solves all three).
+    CI solves the clean banks (every task's oracle); the distracted ones run with the slow tests."""
     k = SHIPPED.index(key) % 3
     _solve_sample(key, slice(k, k + 1))
 

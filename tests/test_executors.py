@@ -52,7 +52,7 @@ def test_record_round_trip_path_and_schema(tmp_path):
         RolloutRecord.from_dict({"task": "pick_cube"})
 
 
-@pytest.mark.parametrize("executor", ["workers=1", "workers=2"])
+@pytest.mark.parametrize("executor", [pytest.param("workers=1", marks=pytest.mark.slow), "workers=2"])
 def test_workers_give_the_serial_records(compose, tmp_path, executor):
     """Random and oracle on two tasks: same actions (hash), records and final states as serial."""
     n = executor.split("=")[1]

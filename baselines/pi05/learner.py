@@ -50,6 +50,7 @@ class Pi05Learner:
         self.pretrained = pretrained
         self.weights_note = "random init (no pi05_base weights given)"
         self.tokenizer_json = None
+        self._prompts: dict = {}
 
     def model_args(self) -> dict:
         return dict(net=self.net_args, cameras=list(self.cameras), image_size=self.image_size[0],
@@ -79,7 +80,7 @@ class Pi05Learner:
             pad.append(steps >= ep.steps)
             demo_id = list(d.prompts)[rng.integers(0, len(d.prompts))]
             demo = d.prompt_demos[demo_id]
-            prompts.append(self.prompt(SimpleNamespace(description=task_description(d.task), demo=demo)))
+            prompts.append(self.prompt_of(d.task, demo))
             if self.demo is not None:
                 idx = self.demo.indices(demo, int(rng.integers(0, 2**31)))
                 frames.append(d.prompts[demo_id][idx])
@@ -88,6 +89,13 @@ class Pi05Learner:
                    actions=np.stack(actions), pad=np.stack(pad), prompts=prompts)
         out["demo"] = (np.stack(frames), np.stack(ids)) if frames else None
         return out
+
+    def prompt_of(self, task: str, demo) -> str:
+        """The prompt a training video gives (the VLM's answer read once a run, not once a step)."""
+        key = (task, demo.demo_id)
+        if key not in self._prompts:
+            self._prompts[key] = self.prompt(SimpleNamespace(description=task_description(task), demo=demo))
+        return self._prompts[key]
 
     def optimizer(self, model: Pi05Net, steps: int):
         opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=self.lr,

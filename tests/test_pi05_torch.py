@@ -108,10 +108,19 @@ def test_tiny_trains_and_reloads_to_equal_outputs(name, trained):
 
 @pytest.mark.parametrize("name", ["vid_pi05_uniform_tiny", "vlm_pi05_tiny"])
 def test_two_rollout_cell_through_run_py(name, trained, compose, tmp_path, vlm_endpoint):
+    """A cell through run.py; the VLM row's with no endpoint at all, its cache filled ahead by
+    python -m roboreel.vlm instruct (as before a sweep): no request during the run."""
+    from roboreel.vlm.__main__ import main as vlm_main
+
     root, ckpts, _ = trained(name)
+    if name.startswith("vlm"):
+        assert vlm_main(["instruct", "suite=ND", "task=pick_cube", "split=eval", "ids=80-81", f"data.root={root}",
+                         f"vlm.endpoint.base_url={vlm_endpoint.url}"]) == 0
+    asked = len(vlm_endpoint.requests)
     cfg = compose(*eval_overrides(root, ckpts, tmp_path, "eval.rollouts=2", "task.max_episode_steps=10",
-                                  f"vlm.endpoint.base_url={vlm_endpoint.url}", policy=name))
+                                  "vlm.endpoint.base_url=null", policy=name))
     roboreel.run(cfg)
+    assert len(vlm_endpoint.requests) == asked
     recs = [json.loads(x) for x in (tmp_path / f"ND/{name}/pick_cube/run0.jsonl").read_text().splitlines()]
     assert len(recs) == 2 and all(r["error"] is None and r["steps"] == 10 for r in recs)
     assert recs[0]["versions"]["policy_checkpoint_step"] == STEPS and recs[0]["demo_id"] == 80

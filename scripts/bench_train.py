@@ -1,8 +1,9 @@
 """Training cost of each learned preset: steps/s and peak memory here, parameter counts.
 
-    python scripts/bench_train.py [--presets vid2robot_tiny,vid2robot_cpu,uniskill_tiny] [--steps 20]
-        [--threads 1] [--full vid2robot,uniskill]   # parameter counts (and, with CUDA, forward +
-                                                    # backward at the paper's batch)
+    python scripts/bench_train.py [--presets vid2robot_tiny,vid2robot_cpu,uniskill_tiny,vid_pi05_uniform_tiny]
+        [--steps 20] [--threads 1] [--full vid2robot,uniskill,vid_pi05_uniform]
+        # --full: parameter counts (pi0.5 on the meta device, nothing allocated) and, with CUDA,
+        # forward + backward at the paper's batch (pi0.5: batch 2, as issue 13 asks)
 
 Batches come from each learner's own `batch` over a synthetic training set of random
 frames in its shapes (the real data's loading cost is in the training runs' metrics.jsonl),
@@ -16,12 +17,16 @@ import resource
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+
+FULL_BATCH = {"vid_pi05_uniform": 2, "vid_pi05_keyframes": 2, "vlm_pi05": 2, "expert_pi05": 2}
 
 
 def compose(policy: str):
@@ -54,7 +59,10 @@ def synthetic_set(learner, episodes: int = 4, steps: int = 120, prompts: int = 4
            for i in range(episodes)]
     videos = {i: frames(steps * 2) for i in range(prompts)}
     depth = {i: rng.uniform(0.2, 2, (steps * 2, h, w)).astype(np.float32) for i in videos} if depth_cams else {}
-    return TrainingSet([TaskData("pick_cube", eps, videos, {}, [], depth)])
+    # What a learner reads of a training video besides its frames (pi0.5: length, keyframes).
+    demos = {i: SimpleNamespace(demo_id=i, num_frames=steps * 2, keyframes=[0, steps, steps * 2 - 1])
+             for i in videos}
+    return TrainingSet([TaskData("pick_cube", eps, videos, {}, [], depth, demos)])
 
 
 def build(policy: str, device: str):
@@ -94,8 +102,8 @@ def bench(policy: str, steps: int, device: str = "cpu", batch: int | None = None
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--presets", default="vid2robot_tiny,vid2robot_cpu,uniskill_tiny")
-    ap.add_argument("--full", default="vid2robot,uniskill")
+    ap.add_argument("--presets", default="vid2robot_tiny,vid2robot_cpu,uniskill_tiny,vid_pi05_uniform_tiny")
+    ap.add_argument("--full", default="vid2robot,uniskill,vid_pi05_uniform")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args(argv)
@@ -108,10 +116,14 @@ def main(argv=None) -> None:
         print(f"{p:<24}{r['batch']:>6}{r['steps_per_s']:>10.2f}{r['planned_steps']:>9}{minutes:>9.1f}"
               f"{r['peak_gib']:>10.2f}{r['params_m']:>10.2f}")
     for p in filter(None, args.full.split(",")):
-        _, _, model, _ = build(p, "cpu")
-        print(f"{p:<24} full config: {sum(q.numel() for q in model.parameters()) / 1e6:.1f} M parameters")
+        on = "meta" if p in FULL_BATCH else "cpu"  # pi0.5's 3.4 B are counted without allocating
+        with torch.device(on):
+            _, _, model, _ = build(p, on)
+        vocab = f" (vocabulary {len(model.tokenizer)}: PaliGemma's has 257,152)" if hasattr(model, "tokenizer") else ""
+        print(f"{p:<24} full config: {sum(q.numel() for q in model.parameters()) / 1e6:.1f} M parameters{vocab}")
+        del model
         if torch.cuda.is_available():
-            r = bench(p, 3, "cuda")
+            r = bench(p, 3, "cuda", batch=FULL_BATCH.get(p))
             print(f"{p:<24} CUDA batch {r['batch']}: {r['steps_per_s']:.2f} steps/s, peak {r['peak_gib']:.1f} GiB (80 GB budget)")
         else:
             print(f"{p:<24} no CUDA here: forward+backward at the paper's batch not measured")

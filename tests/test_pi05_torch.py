@@ -104,6 +104,13 @@ def test_tiny_trains_and_reloads_to_equal_outputs(name, trained):
     reloaded = load_net(ckpt)
     assert np.array_equal(chunk(trainer.ema.model.eval()), chunk(reloaded))
     assert chunk(reloaded).shape == (3, 8, 8)
+    if batch["demo"] is not None:  # the frozen tower's cached demo features give the loss of fresh ones
+        losses = []
+        for cache in (False, True, True):  # uncached, cache filled, cache read
+            trainer.learner.cache_features = cache
+            torch.manual_seed(3)
+            losses.append(float(trainer.learner.loss(reloaded, batch)[0]))
+        assert losses[0] == pytest.approx(losses[1], rel=1e-2) and losses[1] == losses[2]
 
 
 @pytest.mark.parametrize("name", ["vid_pi05_uniform_tiny", "vlm_pi05_tiny"])

@@ -36,6 +36,7 @@ class Pi05Learner:
         cameras: the robot cameras; image_size: their size in the training set.
         lr, warmup_steps, final_lr_ratio, weight_decay: the optimiser and schedule.
         pretrained: a local folder: PaliGemma's tokenizer and LeRobot's pi0.5 ``model.safetensors``.
+        cache_features: keep the frozen tower's demo-frame features (`DemoFeatureCache`).
     """
 
     prompt_camera = "front"
@@ -43,14 +44,16 @@ class Pi05Learner:
 
     def __init__(self, net: dict, prompt: Prompt | None = None, demo: DemoFrames | None = None,
                  cameras=("front", "hand"), image_size: int = 224, lr: float = 5e-5, warmup_steps: int = 1000,
-                 final_lr_ratio: float = 0.1, weight_decay: float = 1e-10, pretrained: str | None = None):
+                 final_lr_ratio: float = 0.1, weight_decay: float = 1e-10, pretrained: str | None = None,
+                 cache_features: bool = True):
         self.net_args, self.prompt, self.demo = dict(net), prompt or Prompt(), demo
         self.cameras, self.image_size = tuple(cameras), (int(image_size), int(image_size))
         self.lr, self.warmup, self.final, self.wd = lr, int(warmup_steps), final_lr_ratio, weight_decay
-        self.pretrained = pretrained
+        self.pretrained, self.cache_features = pretrained, cache_features
         self.weights_note = "random init (no pi05_base weights given)"
         self.tokenizer_json = None
         self._prompts: dict = {}
+        self.features = DemoFeatureCache()
 
     def model_args(self) -> dict:
         return dict(net=self.net_args, cameras=list(self.cameras), image_size=self.image_size[0],
@@ -68,7 +71,7 @@ class Pi05Learner:
     def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
         chunk = int(self.net_args.get("chunk", 50))
         images = {c: [] for c in self.cameras}
-        proprio, actions, pad, prompts, frames, ids = [], [], [], [], [], []
+        proprio, actions, pad, prompts, frames, ids, keys = [], [], [], [], [], [], []
         for k, j, t in data.draw(rng, batch_size):
             d = data.data[k]
             ep = d.episodes[j]
@@ -85,9 +88,11 @@ class Pi05Learner:
                 idx = self.demo.indices(demo, int(rng.integers(0, 2**31)))
                 frames.append(d.prompts[demo_id][idx])
                 ids.append(idx)
+                keys.append((int(k), int(demo_id)))
         out = dict(images={c: np.stack(v) for c, v in images.items()}, proprio=np.stack(proprio),
                    actions=np.stack(actions), pad=np.stack(pad), prompts=prompts)
         out["demo"] = (np.stack(frames), np.stack(ids)) if frames else None
+        out["demo_keys"] = np.asarray(keys, np.int64) if keys else None
         return out
 
     def prompt_of(self, task: str, demo) -> str:
@@ -111,6 +116,38 @@ class Pi05Learner:
         return opt, torch.optim.lr_scheduler.LambdaLR(opt, factor)
 
     def loss(self, model: Pi05Net, batch: dict) -> tuple[torch.Tensor, dict]:
+        features = None
+        if batch["demo"] is not None and self.cache_features and model.tower_frozen:
+            features = self.features.get(model, batch["demo"], batch["demo_keys"])
         loss = model.loss(batch["images"], batch["proprio"], batch["prompts"], batch["actions"], batch["pad"],
-                          batch["demo"])
+                          batch["demo"], features)
         return loss, {}
+
+
+class DemoFeatureCache:
+    """The frozen tower's pooled features of training-video frames, computed once a frame.
+
+    The paper precomputes them before training; here each frame is computed the first time a
+    batch draws it and kept (float16, on the CPU): 32 KB a frame at the paper's width, so the
+    uniform rows' 32 frames of 80 videos x 10 tasks hold 0.8 GB. Valid only while the tower is
+    frozen (`Pi05Net.tower_frozen`), which the learner checks.
+    """
+
+    def __init__(self, chunk: int = 256):
+        self.store: dict[tuple[int, int, int], torch.Tensor] = {}
+        self.chunk = chunk
+
+    def get(self, model: Pi05Net, demo, keys: np.ndarray) -> torch.Tensor:
+        frames, ids = demo
+        want = [(int(k), int(v), int(f)) for (k, v), row in zip(keys, ids, strict=True) for f in row]
+        missing = {w: (b, j) for b, (k, v) in enumerate(keys) for j, f in enumerate(ids[b])
+                   if (w := (int(k), int(v), int(f))) not in self.store}
+        todo = list(missing.items())
+        for start in range(0, len(todo), self.chunk):  # bounded tower batches on the first steps
+            part = todo[start : start + self.chunk]
+            with torch.no_grad():
+                computed = model.frame_features(np.stack([frames[b, j] for _, (b, j) in part]))
+            for (key, _), value in zip(part, computed, strict=True):
+                self.store[key] = value.to("cpu", torch.float16)
+        b, t = ids.shape
+        return torch.stack([self.store[w] for w in want]).float().reshape(b, t, *self.store[want[0]].shape)

@@ -69,6 +69,15 @@ class Pi05Net(nn.Module):
     def video(self) -> bool:
         return self.flow.demo_encoder is not None
 
+    @property
+    def tower_frozen(self) -> bool:
+        return bool(self.flow.paligemma_with_expert.config.freeze_vision_encoder)
+
+    def frame_features(self, frames: np.ndarray) -> torch.Tensor:
+        """(N, H, W, 3) uint8 demo frames -> (N, grid*grid, width) pooled tower features."""
+        px = self.pixels(frames)
+        return self.flow.demo_features(px[None], self.grid)[0]
+
     def device_(self) -> torch.device:
         return self.action_lo.device
 
@@ -83,8 +92,9 @@ class Pi05Net(nn.Module):
             x = resize_with_pad(x, self.image, self.image, pad_value=0)
         return x * 2 - 1
 
-    def inputs(self, images: dict, proprio: np.ndarray, prompts: list[str], demo=None):
-        """The model's inputs of a batch: image list and masks, prompt tokens, demo (features, frame ids)."""
+    def inputs(self, images: dict, proprio: np.ndarray, prompts: list[str], demo=None, features=None):
+        """The model's inputs of a batch: image list and masks, prompt tokens, demo (features, frame ids).
+        `features`: the demo frames' tower features when already known (`learner.DemoFeatureCache`)."""
         b = len(prompts)
         imgs = [self.pixels(images[c]) for c in self.cameras]
         masks = [torch.ones(b, dtype=torch.bool, device=self.device_()) for _ in self.cameras]
@@ -93,15 +103,17 @@ class Pi05Net(nn.Module):
         text = [state_prompt(p, s) for p, s in zip(prompts, state.cpu().numpy(), strict=True)]
         tokens, tmask = (t.to(self.device_()) for t in tokenize(self.tokenizer, text, self.max_tokens))
         feats = None
-        if self.video:
+        if self.video and features is not None:
+            feats = (features.to(self.device_()), torch.as_tensor(demo[1], device=self.device_()))
+        elif self.video:
             frames, ids = demo
             t = frames.shape[1]
             px = self.pixels(frames).reshape(b, t, 3, self.image, self.image)
             feats = (self.flow.demo_features(px, self.grid), torch.as_tensor(ids, device=self.device_()))
         return imgs, masks, tokens, tmask, feats
 
-    def loss(self, images, proprio, prompts, actions, pad, demo=None) -> torch.Tensor:
-        imgs, masks, tokens, tmask, feats = self.inputs(images, proprio, prompts, demo)
+    def loss(self, images, proprio, prompts, actions, pad, demo=None, features=None) -> torch.Tensor:
+        imgs, masks, tokens, tmask, feats = self.inputs(images, proprio, prompts, demo, features)
         target = to_unit(torch.as_tensor(actions, device=self.device_()).float(), self.action_lo, self.action_hi)
         target = nn.functional.pad(target, (0, self.flow.config.max_action_dim - ACTION_DIM))
         losses = self.flow.loss(imgs, masks, tokens, tmask, target, feats)[..., :ACTION_DIM]

@@ -20,6 +20,7 @@ its dict branch is broken), so the configs are built here. The forward casts to 
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import torch
@@ -116,8 +117,9 @@ class Gated(nn.Module):
         return (out.float() * self.norm[0].gate).to(out.dtype)
 
 
+@functools.cache
 def flow_matching_class():
-    """`Pi05FlowMatching`, defined on first use (LeRobot's pi0 imports transformers)."""
+    """`Pi05FlowMatching`, defined once, on first use (LeRobot's pi0 imports transformers)."""
     (base,) = _from_lerobot(PI0, ("PI0FlowMatching",), "pi0.5 (policy.backend=torch)")
     (make_time,) = _from_lerobot(PI0, ("create_sinusoidal_pos_embedding",), "pi0.5 (policy.backend=torch)")
 

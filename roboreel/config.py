@@ -57,6 +57,7 @@ class PolicyConfig:
     train: Any = None                  # learned policies: their paper's steps / batch (train.py's defaults)
     backend: str | None = None         # pi0.5 family: torch (in process) | openpi (a served checkpoint)
     server: Any = None                 # served policies: uri, api_key, timeouts
+    planner: str | None = None         # SeeDo: vlm (the paper's row) | expert (the reference row)
 
 
 @dataclass

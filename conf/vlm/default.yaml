@@ -35,3 +35,16 @@ instruct:                 # VLM + pi0.5 (the paper: Qwen3-VL-4B writes one instr
   camera: front
   num_frames: 8
   cache_dir: ${vlm.cache_dir}
+plan:                     # SeeDo: a pick-and-place plan per video, in a fixed vocabulary
+  _target_: roboreel.vlm.PlanWriter
+  client:
+    _target_: roboreel.vlm.VLMClient
+    base_url: ${vlm.endpoint.base_url}
+    api_key_env: ${vlm.endpoint.api_key_env}
+    timeout_s: ${vlm.endpoint.timeout_s}
+    max_retries: ${vlm.endpoint.max_retries}
+    model: ${oc.env:ROBOREEL_VLM_PLAN_MODEL,gpt-5.4-mini}
+    config_hint: vlm.plan.client
+  camera: front
+  num_frames: 8
+  cache_dir: ${vlm.cache_dir}

@@ -65,19 +65,19 @@ class PandaPlanner:
     def __init__(self, env, vel_scale: float = 0.9, acc_scale: float = 0.9):
         self.env = env
         robot = env.agent.robot
-        urdf = env.agent.urdf_path
-        self.planner = mplib.Planner(
-            urdf=urdf,
-            srdf=urdf.replace(".urdf", ".srdf"),
-            user_link_names=[link.get_name() for link in robot.get_links()],
-            user_joint_names=[j.get_name() for j in robot.get_active_joints()],
-            move_group="panda_hand_tcp",
-        )
-        base = robot.pose.sp
+        self._build(env.agent.urdf_path, robot.pose.sp, env.control_timestep, vel_scale, acc_scale,
+                    links=[link.get_name() for link in robot.get_links()],
+                    joints=[j.get_name() for j in robot.get_active_joints()])
+
+    def _build(self, urdf: str, base: sapien.Pose, dt: float, vel_scale: float, acc_scale: float,
+               links: list[str] | None = None, joints: list[str] | None = None) -> None:
+        """The mplib planner of the Panda in `urdf`, its base at `base`, paths timed at `dt`."""
+        self.planner = mplib.Planner(urdf=urdf, srdf=urdf.replace(".urdf", ".srdf"), user_link_names=links or [],
+                                     user_joint_names=joints or [], move_group="panda_hand_tcp")
         self.planner.set_base_pose(np.hstack([base.p, base.q]))
         self.planner.joint_vel_limits = np.asarray(self.planner.joint_vel_limits) * vel_scale
         self.planner.joint_acc_limits = np.asarray(self.planner.joint_acc_limits) * acc_scale
-        self.dt = env.control_timestep
+        self.dt = dt
 
     def qpos(self) -> np.ndarray:
         """The robot's current joint positions (9: arm + fingers)."""

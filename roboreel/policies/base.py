@@ -10,7 +10,9 @@ a worker process, ManiSkill's GPU simulation with many sub-envs):
 3. `act(obs, env_idx) -> (len(env_idx), T, 8)` absolute pd_joint_pos chunks for the
    sub-envs whose action queue ran dry; `obs` holds those sub-envs only, batched
    (`proprio` (B, 36), `images` {cam: (B, H, W, 3)}, `keypoints`, `object_poses`) and only
-   what the policy declares in `observations`. The executor owns the chunk queues.
+   what the policy declares in `observations`. The executor owns the chunk queues. Returned
+   as a list, an entry may be the exception one sub-env's episode raised: that rollout alone
+   is recorded as a `policy_error`.
 4. `episode_info(env_idx)` when episodes end: the policy's own notes for the records.
 
 State is per sub-env: what a policy shows sub-env 0 never depends on sub-env 1.
@@ -45,6 +47,8 @@ class EnvSpec:
         control_freq: control steps per second (30).
         task: the task id; max_episode_steps: the horizon.
         robot_uids: the robot's registered id (its visuals: ``..._lowpoly`` or the full meshes).
+        objects: the task objects' names and geometry (`roboreel.assets.AssetSpec` by key), the
+            same in every episode of the task: a plan's vocabulary and a primitive's sizes.
     """
 
     num_envs: int
@@ -58,6 +62,7 @@ class EnvSpec:
     task: str = ""
     max_episode_steps: int = 0
     robot_uids: str = ""
+    objects: dict = field(default_factory=dict)
 
     def action_space(self):
         """The gymnasium Box of one sub-env's action."""

@@ -89,7 +89,8 @@ class GPUEnvs:
         w, h = self.u.camera_size
         return EnvSpec(num_envs=self.num_envs, action_low=space.low.copy(), action_high=space.high.copy(),
                        proprio_dim=PROPRIO_DIM, cameras=self.cameras, image_size=(w, h), device=str(self.u.device),
-                       control_freq=int(self.u.control_freq), task=task, max_episode_steps=max_episode_steps, robot_uids=str(self.u.robot_uids))
+                       control_freq=int(self.u.control_freq), task=task, max_episode_steps=max_episode_steps,
+                       robot_uids=str(self.u.robot_uids), objects={k: b.spec for k, b in self.u.task_objects.items()})
 
     def unwrapped(self, i: int):
         return self.u

@@ -63,9 +63,13 @@ def error_text(exc: BaseException) -> str:
 
 
 def split_chunks(chunks, n: int) -> list:
-    """The policy's answer as n (T_i, 8) arrays; a wrong batch size fails for the whole call."""
+    """The policy's answer as n (T_i, 8) arrays; a wrong batch size fails for the whole call.
+
+    In a list, an entry may be the exception one sub-env's episode raised (that rollout alone
+    becomes a `policy_error`; the others go on).
+    """
     if isinstance(chunks, list | tuple):
-        arrs = [np.asarray(c, dtype=np.float32) for c in chunks]
+        arrs = [c if isinstance(c, BaseException) else np.asarray(c, dtype=np.float32) for c in chunks]
     else:
         arr = np.asarray(chunks, dtype=np.float32)
         if arr.ndim != 3:
@@ -155,6 +159,9 @@ class RolloutLoop:
         for i, chunk in zip(need, chunks, strict=True):
             slot = slots[i]
             slot.calls, slot.latency = slot.calls + 1, slot.latency + dt
+            if isinstance(chunk, BaseException):
+                yield self._end(slots, i, "policy_error", error_text(chunk))
+                continue
             problem = chunk_problem(chunk)
             if problem:
                 yield self._end(slots, i, "policy_error", f"ValueError: {problem}")

@@ -96,7 +96,8 @@ class CPUEnvs:
         return EnvSpec(num_envs=self.num_envs, action_low=env.action_space.low.copy(),
                        action_high=env.action_space.high.copy(), proprio_dim=PROPRIO_DIM, cameras=self.cameras,
                        image_size=(w, h), device="cpu", control_freq=int(u.control_freq), task=task,
-                       max_episode_steps=max_episode_steps, robot_uids=str(u.robot_uids))
+                       max_episode_steps=max_episode_steps, robot_uids=str(u.robot_uids),
+                       objects={k: b.spec for k, b in u.task_objects.items()})
 
     def unwrapped(self, i: int):
         return self.envs[i].unwrapped

@@ -89,3 +89,10 @@ class RoboReelPandaLowPoly(Panda):
     def __init__(self, *args, **kwargs):
         self.urdf_path = str(lowpoly_urdf())
         super().__init__(*args, **kwargs)
+
+
+def urdf_for(robot_uids: str) -> str:
+    """The URDF an agent of `robot_uids` loads (for planning without an env: same kinematics)."""
+    if robot_uids == ROBOT_UIDS["lowpoly"]:
+        return str(lowpoly_urdf())
+    return str(_SOURCE_URDF)

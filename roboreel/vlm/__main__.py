@@ -3,6 +3,7 @@
     python -m roboreel.vlm annotate suite=ND task=pick_cube [split=all|train|eval] [ids=80-99]
                                     [save=true [force=true]] [vlm.endpoint.base_url=URL] ...
     python -m roboreel.vlm instruct suite=ED task=open_lid vlm.instruct.client.model=NAME
+    python -m roboreel.vlm plan suite=WD task=bowl_in_plate      (SeeDo; the scene's object names)
 
 The rest of the line is Hydra overrides of `conf/config.yaml` (the suite, the task, data.root,
 vlm.*), so the cache is filled with exactly the config a sweep reads. Training videos (ids
@@ -18,7 +19,7 @@ import sys
 
 from roboreel.cli import parse_key_values
 
-STEPS = ("annotate", "instruct")
+STEPS = ("annotate", "instruct", "plan")
 OWN_KEYS = {"split": str, "ids": str, "save": "bool", "force": "bool"}
 
 
@@ -49,6 +50,23 @@ def selection(cfg, split: str, ids: str | None) -> list[tuple[str, list[int]]]:
     return out
 
 
+def scene_objects(cfg) -> list[str]:
+    """The task objects' names (the plan vocabulary), from the task's env built once, unrendered."""
+    from roboreel.tasks import make_env
+
+    env = make_env(cfg.task.id, env_kwargs=dict(cfg.task.get("env_kwargs") or {}))
+    try:
+        return list(env.unwrapped.task_objects)
+    finally:
+        env.close()
+
+
+def ask(step: str, worker, demo, cfg, objects):
+    if step == "annotate":
+        return worker.annotate(demo, cfg.task.description)
+    return worker.plan(demo, objects) if step == "plan" else worker.instruct(demo)
+
+
 def run(step: str, cfg, opts: dict) -> int:
     from hydra.utils import instantiate
     from tqdm import tqdm
@@ -57,8 +75,9 @@ def run(step: str, cfg, opts: dict) -> int:
     from roboreel.demos.layout import DemoDataError
     from roboreel.vlm import VLMError, save_keyframes
 
-    node = cfg.vlm.keyframes if step == "annotate" else cfg.vlm.instruct
+    node = {"annotate": cfg.vlm.keyframes, "instruct": cfg.vlm.instruct, "plan": cfg.vlm.plan}[step]
     worker = instantiate(node)
+    objects = scene_objects(cfg) if step == "plan" else None
     counts = {"cached": 0, "asked": 0, "failed": 0}
     for condition, ids in selection(cfg, opts.get("split", "all"), opts.get("ids")):
         try:
@@ -68,8 +87,7 @@ def run(step: str, cfg, opts: dict) -> int:
             return 1
         for demo in tqdm(data, desc=f"{step} {cfg.task.id}/{condition}", unit="video"):
             try:
-                reply = (worker.annotate(demo, cfg.task.description) if step == "annotate"
-                         else worker.instruct(demo))
+                reply = ask(step, worker, demo, cfg, objects)
             except VLMError as e:
                 counts["failed"] += 1
                 tqdm.write(f"{condition}/{demo.demo_id:03d}: FAILED: {e}", file=sys.stderr)

@@ -58,6 +58,7 @@ class PolicyConfig:
     backend: str | None = None         # pi0.5 family: torch (in process) | openpi (a served checkpoint)
     server: Any = None                 # served policies: uri, api_key, timeouts
     planner: str | None = None         # SeeDo: vlm (the paper's row) | expert (the reference row)
+    reuses: Any = None                 # {ED: WD}: a suite whose cells are another's (a policy that trains on nothing)
 
 
 @dataclass

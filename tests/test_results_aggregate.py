@@ -163,3 +163,20 @@ def test_pd_chart_shows_clean_and_distract_bars(results):
         [bar.get_height() for bar in bars] for bars in axes.containers if hasattr(bars, "patches")
     ]
     assert heights == [[80.0], [pytest.approx(45.0)]]
+
+
+def test_a_policy_that_trains_on_nothing_shows_its_wd_records_in_the_ed_table(tmp_path):
+    """SeeDo's ED cells are its WD records (reuses: {ED: WD}), footnoted; others keep their own."""
+    root = tmp_path / "results"
+    for run in range(3):
+        _write_run(root, "WD", "seedo", "bowl_in_plate", run, 15 + run)
+        _write_run(root, "ED", "oracle", "bowl_in_plate", run, 20)
+    meta = {"name": "seedo", "display_name": "SeeDo", "family": "explicit", "tasks": ["bowl_in_plate"],
+            "reuses": {"ED": "WD"}}
+    (root / "WD" / "seedo" / "policy.json").write_text(json.dumps(meta))
+    frames = aggregate_results(root, charts=False)
+    ed, wd = (frames[k].set_index("policy") for k in ("ED", "WD"))
+    assert ed.loc["seedo", "mean"] == wd.loc["seedo", "mean"] == pytest.approx(80.0)
+    assert ed.loc["seedo", "reused_from"] == "WD" and pd.isna(ed.loc["oracle", "reused_from"])
+    assert "SeeDo: trains on nothing, so its ED cells are its WD records" in (root / "ED/table.tex").read_text()
+    assert "trains on nothing" not in (root / "WD/table.tex").read_text()

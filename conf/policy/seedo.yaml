@@ -11,6 +11,7 @@ display_name: SeeDo~\cite{seedo}
 family: explicit
 order: 0
 planner: vlm
+reuses: {ED: WD}        # it trains on nothing: its ED cell is its WD cell (the ED table reads those records)
 tasks: [bowl_in_plate, empty_basket, open_lid, stack_cups, toys_in_basket]  # its vocabulary: pick-and-place
 model:
   _target_: baselines.seedo.SeeDoPolicy

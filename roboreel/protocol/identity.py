@@ -21,7 +21,7 @@ HASH_EXCLUDED = (
     "eval.run", "eval.rollouts", "eval.progress_bar", "eval.executor", "eval.workers", "eval.save_videos",
     "results_dir", "data.root", "demos.root", "bank.data_dir", "overwrite", "logger", "vlm",
     "benchmark_tasks", "policy.checkpoint", "policy.pretrained", "policy.model.checkpoint",
-    "policy.model.pretrained", "checkpoints_dir",
+    "policy.model.pretrained", "checkpoints_dir", "policy.reuses",
 )
 GPU_EXECUTORS = ("gpu",)
 # Where a policy reaches a server (a served checkpoint, the VLM of its instructions) and how
@@ -146,7 +146,8 @@ def write_policy_meta(label_dir: Path, cfg: DictConfig) -> None:
     """`<label>/<policy>/policy.json`: the policy's row placement, for tables made before records say it."""
     p = cfg.policy
     meta = dict(name=p.name, display_name=p.display_name, family=p.family, order=p.order,
-                preset=p.get("preset"), tasks=list(p.tasks) if p.tasks is not None else None)
+                preset=p.get("preset"), tasks=list(p.tasks) if p.tasks is not None else None,
+                reuses=dict(p.reuses) if p.get("reuses") else None)
     path = label_dir / p.name / "policy.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{id(meta)}.tmp")

@@ -46,6 +46,12 @@ class RunSession:
         tasks = cfg.policy.tasks
         if tasks is not None and self.task not in tasks:
             raise PolicyCannotAttempt(f"policy {cfg.policy.name} cannot attempt {self.task} (it attempts {list(tasks)})")
+        reused = (OmegaConf.select(cfg, "policy.reuses", default=None) or {}).get(cfg.suite.name)
+        if reused:
+            raise PolicyCannotAttempt(
+                f"policy {cfg.policy.name} trains on nothing, so its {cfg.suite.name} cell is its {reused} cell (the "
+                f"same scenes and videos): not run again. python run.py suite={reused} policy={cfg.policy.name} "
+                f"task={self.task} runs it; the {cfg.suite.name} table reads those records (footnoted)")
         executors.check(cfg)  # a bad executor setting fails before anything is built
         self.bank = build(cfg.bank, task=self.task, distract=self.distract)
         e = cfg.eval

@@ -45,7 +45,8 @@ def aggregate_results(
     results_dir = Path(results_dir)
     conf_dirs = tuple(Path(d) for d in conf_dirs) if conf_dirs else default_conf_dirs()
     groups = group_labels(find_labels(results_dir), labels)
-    records = read_records(results_dir, [label for group in groups.values() for label in group])
+    # every label: a policy's cells in one table may be its records of another (PolicyMeta.reuses)
+    records = read_records(results_dir, find_labels(results_dir))
     frames = {}
     for table, table_labels in groups.items():
         frame = build_table_frame(results_dir, records, table_labels, expected_runs, conf_dirs, expected_rollouts)

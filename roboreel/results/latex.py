@@ -223,7 +223,18 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
     if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():
         notes.append(LOWPOLY_NOTE)
     notes += _learned_notes(evaluated)
+    notes += _reused_notes(evaluated)
     return notes
+
+
+def _reused_notes(evaluated: pd.DataFrame) -> list[str]:
+    """One note per row whose cells are its records of another suite (a policy that trains on nothing)."""
+    if "reused_from" not in evaluated:
+        return []
+    reused = evaluated[evaluated["reused_from"].notna()]
+    return [f"{escape_latex(str(name))}: trains on nothing, so its {escape_latex(str(rows['label'].iloc[0]))} cells are "
+            f"its {escape_latex(str(rows['reused_from'].iloc[0]))} records (the same scenes and videos)."
+            for name, rows in reused.groupby("display_name", sort=False)]
 
 
 def _learned_notes(evaluated: pd.DataFrame) -> list[str]:

@@ -40,6 +40,8 @@ class PolicyMeta:
         family: one of ``FAMILIES`` (an unknown family forms its own group).
         order: row order within the family (lower first); ``None`` sorts last.
         tasks: the task ids the policy can attempt, or ``None`` for all tasks.
+        reuses: suite -> the suite whose records stand for its cells (a policy that trains on
+            nothing: SeeDo's ED cells are its WD cells), or ``None``.
     """
 
     name: str
@@ -48,6 +50,7 @@ class PolicyMeta:
     order: float | None = None
     tasks: tuple[str, ...] | None = None
     family_source: str | None = None  # where the family was read (None: nothing said it)
+    reuses: dict | None = None
 
 
 def default_conf_dirs() -> tuple[Path, ...]:
@@ -109,7 +112,7 @@ def _policy_fields(label_dir: Path, name: str, conf_dirs: Sequence[Path]) -> dic
     yaml_path = _find_yaml("policy", name, conf_dirs)
     if yaml_path is None:
         return {}
-    return read_yaml_keys(yaml_path, ("display_name", "family", "order", "tasks"))
+    return read_yaml_keys(yaml_path, ("display_name", "family", "order", "tasks", "reuses"))
 
 
 def read_policy_meta(label_dir: Path, name: str, conf_dirs: Sequence[Path]) -> PolicyMeta:
@@ -141,6 +144,7 @@ def read_policy_meta(label_dir: Path, name: str, conf_dirs: Sequence[Path]) -> P
         order=float(order) if isinstance(order, int | float) else None,
         tasks=tuple(str(t) for t in tasks) if tasks is not None else None,
         family_source="metadata" if fields.get("family") else None,
+        reuses={str(k): str(v) for k, v in fields["reuses"].items()} if isinstance(fields.get("reuses"), dict) else None,
     )
 
 

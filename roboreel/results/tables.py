@@ -54,6 +54,7 @@ STAT_COLUMNS = (
     "demo_mode",
     "preset",
     "weights",
+    "reused_from",
 )
 CHANCE_POLICY, ALPHA = "random", 0.05
 
@@ -169,6 +170,7 @@ def _cell_row(
     row["preset"] = _one(cell, "preset")
     row["weights"] = _one(cell, "weights")
     row["criterion"], row["demo_mode"] = _one(cell, "criterion"), _one(cell, "demo_mode")
+    row["reused_from"] = _one(cell, "reused_from") if "reused_from" in cell else None
     return row
 
 
@@ -210,6 +212,7 @@ def build_table_frame(
         The frame, with the columns written to ``table.csv``.
     """
     results_dir = Path(results_dir)
+    records = with_reused_cells(records, results_dir, labels, conf_dirs)
     records = records[records["label"].isin(labels)]
     tasks = _task_names(results_dir, labels, records)
     headers = {t: "\\\\".join(task_header_lines(t, conf_dirs)) for t in tasks}
@@ -219,7 +222,8 @@ def build_table_frame(
         chance = in_label[in_label["policy"] == CHANCE_POLICY]
         for name in _policy_names(results_dir / label, in_label):
             of_policy = in_label[in_label["policy"] == name]
-            meta = _policy_meta(results_dir / label, name, conf_dirs, of_policy)
+            source = _one(of_policy, "reused_from") if "reused_from" in of_policy else None
+            meta = _policy_meta(results_dir / (source or label), name, conf_dirs, of_policy)
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]
                 row = _cell_row(label, meta, task, cell, expected_runs, expected_rollouts)
@@ -231,6 +235,24 @@ def build_table_frame(
     frame["rank"] = frame["family"].map(family_rank)
     frame = frame.sort_values(["label", "rank", "order", "policy", "task"], na_position="last")
     return _order_columns(frame.drop(columns="rank"), expected_runs).reset_index(drop=True)
+
+
+def with_reused_cells(records: pd.DataFrame, results_dir: Path, labels: Sequence[str], conf_dirs) -> pd.DataFrame:
+    """`records` plus, for a label, the records another label holds for a policy that reuses them.
+
+    A policy that trains on nothing runs the same experiment in two suites (SeeDo: ED is WD:
+    distracted scenes, distracted videos); its metadata says so (`reuses: {ED: WD}`), and its
+    source records stand for its cells, marked `reused_from` (the table footnotes it). A
+    policy with records of its own in the label keeps them.
+    """
+    out = [records.assign(reused_from=None)]
+    for label in labels:
+        for (source, name), rows in records.groupby(["label", "policy"]):
+            if source == label or ((records["label"] == label) & (records["policy"] == name)).any():
+                continue
+            if (read_policy_meta(results_dir / source, name, conf_dirs).reuses or {}).get(label) == source:
+                out.append(rows.assign(label=label, reused_from=source))
+    return pd.concat(out, ignore_index=True) if len(out) > 1 else out[0]
 
 
 def _policy_meta(label_dir: Path, name: str, conf_dirs, of_policy: pd.DataFrame) -> PolicyMeta:

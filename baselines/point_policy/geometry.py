@@ -60,8 +60,9 @@ class RigidFit:
         rotation: (3, 3), a proper rotation unless `reflected`.
         translation: (3,).
         rms: root-mean-square residual (m).
-        reflected: the best orthogonal fit was a reflection (the points are not a rigid
-            motion of the canonical set); `rotation` is then the nearest proper rotation.
+        reflected: the best orthogonal fit was a reflection and the best proper one misses by
+            more than the tolerance (the points are a mirror image of the canonical set, not
+            a rigid motion of it); `rotation` is then the best proper rotation.
     """
 
     rotation: np.ndarray
@@ -70,21 +71,25 @@ class RigidFit:
     reflected: bool
 
 
-def rigid_fit(src: np.ndarray, dst: np.ndarray) -> RigidFit:
-    """Least-squares rigid motion from `src` (N, 3) to `dst` (N, 3), N >= 3, by SVD."""
+def rigid_fit(src: np.ndarray, dst: np.ndarray, reflect_tol: float = 0.005) -> RigidFit:
+    """Least-squares rigid motion from `src` (N, 3) to `dst` (N, 3), N >= 3, by SVD.
+
+    `reflect_tol` (m): the residual above which a fit that needed its det fixed is a reflection.
+    """
     src, dst = np.asarray(src, dtype=np.float64), np.asarray(dst, dtype=np.float64)
     if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3 or len(src) < 3:
         raise ValueError(f"rigid_fit needs two (N, 3) point sets with N >= 3; got {src.shape} and {dst.shape}")
     mu_s, mu_d = src.mean(0), dst.mean(0)
-    u, sv, vt = np.linalg.svd((src - mu_s).T @ (dst - mu_d))
+    u, _, vt = np.linalg.svd((src - mu_s).T @ (dst - mu_d))
     flip = bool(np.linalg.det(vt.T @ u.T) < 0)
-    # A planar set (the fingers shut) leaves its normal free: flipping it is no reflection.
-    reflected = flip and sv[2] > 1e-9 * max(sv[0], 1e-300)
     fix = np.diag([1.0, 1.0, -1.0 if flip else 1.0])
     rotation = vt.T @ fix @ u.T
     translation = mu_d - mu_s @ rotation.T
     residual = dst - (src @ rotation.T + translation)
-    return RigidFit(rotation, translation, float(np.sqrt((residual ** 2).sum(1).mean())), reflected)
+    rms = float(np.sqrt((residual ** 2).sum(1).mean()))
+    # A (nearly) planar set, the fingers shut, leaves its normal free: the proper rotation then
+    # fits as well, and only a flip that leaves points `reflect_tol` off is a reflection.
+    return RigidFit(rotation, translation, rms, flip and rms > reflect_tol)
 
 
 def tcp_target(predicted: np.ndarray) -> tuple[RigidFit, float]:

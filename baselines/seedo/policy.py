@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from baselines.seedo.plan import PlanError, check_plan, quote
-from baselines.seedo.primitives import ObservedPlanner, Scene, execute
+from baselines.seedo.primitives import Scene, execute
 from roboreel.oracles.base import OracleFailure
+from roboreel.oracles.planner import ObservedPlanner
 from roboreel.policies.base import EnvSpec, Episode, Policy
 from roboreel.vlm.plan import parse_steps
 
@@ -73,12 +74,10 @@ class SeeDoPolicy(Policy):
         self.objects = dict(spec.objects)
         self._planners = {}
 
-    def _planner_for(self, i: int, scene: Scene) -> ObservedPlanner:
-        planner = self._planners.get(i)
-        if planner is None:  # built once per sub-env: mplib loads the URDF
-            planner = self._planners[i] = ObservedPlanner(scene, self.spec.robot_uids, self.spec.control_freq)
-        planner.scene = scene
-        return planner
+    def _planner_for(self, i: int) -> ObservedPlanner:
+        if i not in self._planners:  # built once per sub-env: mplib loads the URDF
+            self._planners[i] = ObservedPlanner(self.spec.robot_uids, self.spec.control_freq)
+        return self._planners[i]
 
     def plan_for(self, episode: Episode) -> tuple:
         """The episode's checked plan, or PlanError / a VLM error."""
@@ -94,7 +93,7 @@ class SeeDoPolicy(Policy):
     def reset(self, episodes: Sequence[Episode], env_idx) -> None:
         for episode, i in zip(episodes, env_idx, strict=True):
             scene = Scene(self.objects)
-            run = self.runs[int(i)] = _Run(scene, self._planner_for(int(i), scene))
+            run = self.runs[int(i)] = _Run(scene, self._planner_for(int(i)))
             run.info = {"planner": self.planner}
             try:
                 run.steps = tuple(self.plan_for(episode))
@@ -114,6 +113,7 @@ class SeeDoPolicy(Policy):
                 continue
             run.scene.update({"proprio": obs["proprio"][b],
                               "object_poses": {k: v[b] for k, v in obs["object_poses"].items()}})
+            run.planner.observe(run.scene.qpos)
             out.append(self._next(run))
         return out
 

@@ -4,8 +4,8 @@ SeeDo executes a plan with primitives that see the scene only through the policy
 observations: the robot's joints and TCP pose (`proprio`) and every task object's pose
 (`object_poses`), with the objects' sizes from the run's `EnvSpec.objects`. No task's solver
 is called and no env is touched: the primitives plan with mplib (`roboreel.oracles.planner`,
-screw motions first, RRT-Connect as the fallback) on a planner whose joint state is the last
-observation's.
+screw motions first, RRT-Connect as the fallback) on an `ObservedPlanner`, whose joint state
+is the last observation's.
 
 * `pick X`: top-down grasp candidates chosen by what X is (a rim grasp on a bowl, a ring of
   grasps around a cup, across a lid's knob, across a box or toy's narrower side with the
@@ -33,7 +33,7 @@ from roboreel.oracles.base import OracleFailure
 from roboreel.oracles.bowl_in_plate import rim_candidates
 from roboreel.oracles.grasps import Grasp, box_candidates, rank_grasps
 from roboreel.oracles.open_lid import knob_candidates
-from roboreel.oracles.planner import GRIPPER_CLOSED, GRIPPER_OPEN, PandaPlanner, hold_actions
+from roboreel.oracles.planner import GRIPPER_CLOSED, GRIPPER_OPEN, hold_actions
 from roboreel.oracles.sequential import (
     HAND_ABOVE_TCP,
     free_table_spot,
@@ -41,9 +41,7 @@ from roboreel.oracles.sequential import (
     ring_candidates,
 )
 from roboreel.oracles.templates import move
-from roboreel.tasks.base import ROBOT_BASE
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
-from roboreel.tasks.robot import urdf_for
 from roboreel.vlm.plan import TABLE, Step
 
 EMPTY_HAND = 0.004   # m: both fingers' opening below which the hand closed on nothing
@@ -84,18 +82,6 @@ class Scene:
 
     def opening(self) -> float:
         return float(self.qpos[7] + self.qpos[8])
-
-
-class ObservedPlanner(PandaPlanner):
-    """The oracle's mplib planner, its joint state the newest observation's (no env)."""
-
-    def __init__(self, scene: Scene, robot_uids: str, control_freq: int, vel_scale: float = 0.9,
-                 acc_scale: float = 0.9):
-        self.env, self.scene = None, scene
-        self._build(urdf_for(robot_uids), sapien.Pose(p=list(ROBOT_BASE)), 1.0 / control_freq, vel_scale, acc_scale)
-
-    def qpos(self) -> np.ndarray:
-        return np.asarray(self.scene.qpos, dtype=np.float64)
 
 
 def grasps_for(scene: Scene, name: str) -> tuple[list[Grasp], float]:

@@ -122,6 +122,28 @@ class PandaPlanner:
         return min((np.asarray(s)[:7] for s in sols), key=lambda s: np.abs(s - q0).sum())
 
 
+class ObservedPlanner(PandaPlanner):
+    """The same planner for a policy that sees the robot only through its observations (no env).
+
+    The joint state is the last one given to `observe` (from the 36-d proprio); the base is
+    the benchmark's fixed robot base; the URDF is the one the agent `robot_uids` loads.
+    """
+
+    def __init__(self, robot_uids: str, control_freq: int, vel_scale: float = 0.9, acc_scale: float = 0.9):
+        from roboreel.tasks.base import ROBOT_BASE
+        from roboreel.tasks.robot import urdf_for
+
+        self.env, self.joints = None, np.zeros(9)
+        self._build(urdf_for(robot_uids), sapien.Pose(p=list(ROBOT_BASE)), 1.0 / control_freq, vel_scale, acc_scale)
+
+    def observe(self, qpos: np.ndarray) -> None:
+        """The robot's joints now (9: arm + fingers)."""
+        self.joints = np.asarray(qpos, dtype=np.float64)
+
+    def qpos(self) -> np.ndarray:
+        return self.joints
+
+
 def path_actions(path: np.ndarray, gripper: float, settle: int = 3) -> np.ndarray:
     """8-d pd_joint_pos actions following a joint path, holding its end for `settle` steps."""
     arm = np.asarray(path)[:, :7]

@@ -15,7 +15,9 @@ The learner contract:
 * ``optimizer(model, steps) -> (torch optimiser, LR scheduler)``;
 * ``ema_power``: None, or the power of the EMA warm-up (LeRobot's diffusion schedule); or
   ``ema_decay``: a constant EMA decay (openpi's);
-* ``model_args() -> dict``: what `build_model` needs again at evaluation.
+* ``model_args() -> dict``: what `build_model` needs again at evaluation;
+* optionally ``load_data(suite, tasks, data_root, demo_ids)``: a training set of its own (with
+  ``stats``, ``signature``, ``fingerprint``, ``summary()``), and ``per_task``: one model per task.
 """
 
 from __future__ import annotations
@@ -104,9 +106,9 @@ class Trainer:
         self.config = OmegaConf.to_container(cfg, resolve=True)
         self.learner = build(cfg.policy.learner)
         self.tasks = tasks_of(cfg)
-        self.data = TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras,
-                                     self.learner.image_size, self.learner.prompt_camera, cfg.train.max_episodes,
-                                     cfg.train.demo_ids, getattr(self.learner, "depth_cameras", ()))
+        self.data = self.load_data(cfg)
+        if getattr(self.learner, "per_task", False):  # one model per task: <out_dir>/<task>/last.pt
+            self.out = self.out / self.tasks[0]
         log.info("training set %s: %s (fingerprint %s)", cfg.suite.train_condition, self.data.summary(),
                  self.data.fingerprint[:12])
         torch.manual_seed(cfg.train.seed)
@@ -118,6 +120,16 @@ class Trainer:
         self.ema = EMA(self.model, power) if power else EMA(self.model, None, decay) if decay else None
         self.step = 0
         self.logger = build(cfg.logger, out_dir=str(self.out))
+
+    def load_data(self, cfg: DictConfig):
+        """The suite's training set: robot episodes and videos, or what the learner loads itself
+        (``load_data(suite, tasks, data_root, demo_ids)``: PointPolicy's keypoint tracks)."""
+        own = getattr(self.learner, "load_data", None)
+        if own is not None:
+            return own(cfg.suite, self.tasks, cfg.data.root, cfg.train.demo_ids)
+        return TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras, self.learner.image_size,
+                                self.learner.prompt_camera, cfg.train.max_episodes, cfg.train.demo_ids,
+                                getattr(self.learner, "depth_cameras", ()))
 
     def resume(self) -> None:
         """Take up ``last.pt`` if a run with this config left one (another config: refused)."""

@@ -5,9 +5,10 @@ hold, in the same order: `roboreel.demos.synth.keypoints_now`), retargets the ha
 gripper points (`data.retarget`, as in training), and appends the frame to the sub-env's
 history (the first frame repeated until the history is full). The model predicts the next
 waypoints; the first is turned into a TCP pose by the rigid fit, into joints by IK from the
-observed joints, and driven to in `stride` steps by a linear joint path (the waypoint
-controller: reach it or time out, then query again; training spaces waypoints `stride`
-frames apart). A reflected fit or an unreachable pose keeps the previous target; both are
+observed joints, and held as the joint target for `stride` steps (the waypoint controller:
+the arm's PD drive reaches it or times out, then the policy is queried again; training spaces
+waypoints `stride` frames apart). Measured on 10 overfit push_cube tracks: a linear joint path
+to the waypoint instead left the arm lagging the tracks it learned (2 of 10 successes). A reflected fit or an unreachable pose keeps the previous target; both are
 counted in `policy_info`.
 """
 
@@ -87,7 +88,7 @@ class PointPolicyPolicy(Policy):
                                      float(closed[b, 0])) for b, i in enumerate(env_idx)])
 
     def _drive(self, i: int, proprio: np.ndarray, waypoint: np.ndarray, p_closed: float) -> np.ndarray:
-        """The `stride`-step joint path from the current joints to the waypoint's IK solution."""
+        """`stride` steps holding the waypoint's IK solution as the joint target (the current joints: none yet)."""
         counts, qpos = self.counts[i], proprio[PROPRIO_LAYOUT["qpos"]]
         counts["queries"] += 1
         fit, _ = tcp_target(waypoint)
@@ -102,9 +103,8 @@ class PointPolicyPolicy(Policy):
                 counts["ik_failures"] += 1
             else:
                 target = self.targets[i] = solution
-        start = qpos[:7]
-        goal = start if target is None else np.asarray(target)[:7]
-        arm = np.linspace(start, goal, self.stride + 1)[1:]
+        goal = qpos[:7] if target is None else np.asarray(target)[:7]
+        arm = np.repeat(goal[None], self.stride, axis=0)  # the PD controller drives there; next query after
         gripper = np.full((self.stride, 1), -1.0 if p_closed > self.closed_above else 1.0)
         return np.hstack([arm, gripper]).astype(np.float32)
 

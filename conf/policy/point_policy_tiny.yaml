@@ -1,6 +1,6 @@
-# PointPolicy at test size: trains on a few stand-in tracks in about a minute on one core (the
-# overfit check: python train.py policy=point_policy_tiny suite=PD 'train.tasks=[push_cube]'
-# train.demo_ids=[0,...,9], then evaluated from those demos' own start states).
+# PointPolicy at test size: 10k steps in about 6 minutes on one core. Measured on 10 push_cube
+# tracks redone from their own starts (scripts/point_policy_check.sh): 6k steps redid 7 of 10,
+# 10k steps 9 of 10 (the loss still fell between them).
 defaults:
   - point_policy
   - _self_
@@ -19,5 +19,5 @@ learner:
   weight_decay: 0.0
   warmup_steps: 50
 train:
-  steps: 1500
+  steps: 10000
   batch_size: 64

@@ -76,8 +76,14 @@ def bowl_demos(tmp_path_factory):
 
 def test_a_cell_with_plans_from_the_endpoint(bowl_demos, compose, tmp_path):
     """Video 80's plan succeeds from its bank entry, video 81's swapped plan executes and fails,
-    video 82's answer is not JSON: a recorded policy_error with the reason, and the run goes on."""
+    video 82's answer is not JSON: a recorded policy_error with the reason, and the run goes on.
+    The plans of 80 and 81 come from the cache python -m roboreel.vlm plan filled ahead."""
+    from roboreel.vlm.__main__ import main as vlm_main
+
     with FakeEndpoint([Reply(GOOD), Reply(SWAPPED), Reply("I would pick up the bowl.")], lifetime_s=600) as fake:
+        assert vlm_main(["plan", "suite=ND", "task=bowl_in_plate", "split=eval", "ids=80-81", f"data.root={bowl_demos}",
+                         f"vlm.endpoint.base_url={fake.url}", f"vlm.cache_dir={tmp_path / 'vlm'}"]) == 0
+        assert len(fake.requests) == 2
         cfg = compose("suite=ND", "task=bowl_in_plate", "policy=seedo", f"data.root={bowl_demos}",
                       "demos.synth.width=64", "demos.synth.height=64", "demos.synth.cameras=[front]", "demos.synth.depth=false",
                       "eval.rollouts=3", f"results_dir={tmp_path}", "eval.progress_bar=false",

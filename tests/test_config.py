@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from hydra.errors import ConfigCompositionException, MissingConfigException
 from hydra.utils import instantiate
@@ -25,7 +27,7 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
         from roboreel.protocol.worker import build
         from roboreel.training import CheckpointError
 
-        owner = cfg.policy.checkpoint.split("/")[-3]  # the policy whose training writes it
+        owner = Path(cfg.policy.checkpoint).relative_to(cfg.checkpoints_dir).parts[0]  # whose training writes it
         missing = compose(f"policy={policy}", "checkpoints_dir=/nonexistent")
         with pytest.raises(CheckpointError, match=f"python train.py policy={owner} suite=ND"):
             build(missing.policy.model)

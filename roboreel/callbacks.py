@@ -1,7 +1,10 @@
 """Hydra callbacks: aggregate the suite's table when a multirun ends.
 
 A callback runs in the launching process, so it works with any launcher (basic,
-submitit_local, submitit_slurm) once every job has written its records.
+submitit_local, submitit_slurm) once every job has written its records. Jobs of a sweep
+that keeps going and failed (`roboreel.protocol.failures`) are listed after the table,
+and the multirun then exits non-zero: the table is written, and nobody mistakes it for
+a finished one.
 """
 
 from __future__ import annotations
@@ -16,18 +19,35 @@ from omegaconf import DictConfig
 from roboreel.protocol.identity import sweep_labels
 
 
+class SweepFailed(SystemExit):
+    """Jobs of the sweep failed; the table was written with their cells footnoted.
+
+    A `SystemExit` (its message on stderr, status 1): Hydra turns any `Exception` a callback
+    raises into a warning, and a sweep with failed jobs must not exit 0.
+    """
+
+
 class AggregateTables(Callback):
     """Writes table.csv / table.tex / the chart of the swept suite, and prints the table."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from roboreel.protocol.failures import read_failures
         from roboreel.results import aggregate_results, format_table_text
 
         results_dir = Path(to_absolute_path(str(config.results_dir)))
         if not results_dir.exists():
             print(f"[roboreel] no results under {results_dir}: nothing to aggregate")
             return
-        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=sweep_labels(config),
-                                   expected_rollouts=int(config.eval.rollouts))
+        labels = sweep_labels(config)
+        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=labels,
+                                   expected_rollouts=int(config.eval.rollouts), compile_pdf=True)
         for name, frame in tables.items():
             print(f"\n[roboreel] {name} table -> {results_dir / name}/table.{{csv,tex}}")
             print(format_table_text(frame))
+        failed = read_failures(results_dir, labels)
+        if failed:
+            lines = [f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in failed]
+            raise SweepFailed(f"{len(failed)} job{'s' if len(failed) != 1 else ''} of the sweep failed (their cells "
+                              "are footnoted in the table; the errors and tracebacks are in "
+                              f"<results_dir>/<label>/<policy>/<task>/run<K>.failed.json; rerun the sweep "
+                              "after fixing them: finished rollouts are kept):\n" + "\n".join(lines))

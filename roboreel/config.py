@@ -71,6 +71,7 @@ class EvalConfig:
     executor: str = "serial"
     demo: str = "paired"  # paired | shuffled (another task's video) | blank (a black video): the ablations
     workers: Any = "auto"  # a count >= 1, or auto (the free cores); only for executor=workers
+    save_videos: int = 0  # film the first K rollouts of each run (roboreel.protocol.videos); never changes a record
 
 
 @dataclass
@@ -114,10 +115,12 @@ class RoboReelConfig:
     demos: DemosConfig = field(default_factory=DemosConfig)
     data: DataConfig = field(default_factory=DataConfig)
     vlm: Any = None
+    logger: Any = None  # conf/logger: where a run is logged besides its run file (none | wandb)
     benchmark_tasks: str = MISSING  # comma list swept by every suite (conf/config.yaml)
     results_dir: str = "results"
     overwrite: bool = False
     checkpoints_dir: str = "checkpoints"
+    sweep: Any = None  # a paper table's sweep (sweeps/<name>.yaml): its rows, references, keep_going
 
 
 @dataclass
@@ -149,6 +152,9 @@ class TrainAppConfig:
 
 
 def register_configs() -> None:
-    """Register the schemas (idempotent; called by run.py and the tests)."""
+    """Register the schemas and the sweep resolver (idempotent; called by run.py and the tests)."""
+    from roboreel.sweeps import register_resolvers
+
+    register_resolvers()
     ConfigStore.instance().store(name="roboreel_schema", node=RoboReelConfig)
     ConfigStore.instance().store(name="roboreel_train_schema", node=TrainAppConfig)

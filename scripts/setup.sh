@@ -21,8 +21,10 @@ have_vulkan_icd() {
 need_apt=()
 have_vulkan_icd || need_apt+=(vulkan)
 dpkg-query -W -f='${Status}' ffmpeg 2>/dev/null | grep -q "ok installed" || need_apt+=(ffmpeg)
-# A minimal TeX for the table-compile test (booktabs, multirow, makecell, bm, xcolor).
+# A minimal TeX for the table-compile test (booktabs, multirow, makecell, bm, xcolor), and
+# poppler's pdftoppm for each table's PNG.
 dpkg-query -W -f='${Status}' texlive-latex-extra 2>/dev/null | grep -q "ok installed" || need_apt+=(tex)
+dpkg-query -W -f='${Status}' poppler-utils 2>/dev/null | grep -q "ok installed" || need_apt+=(tex)
 if [ ${#need_apt[@]} -gt 0 ] && command -v apt-get >/dev/null; then
   echo "[setup] system packages: ${need_apt[*]} (${PRETTY_NAME})"
   export DEBIAN_FRONTEND=noninteractive
@@ -41,7 +43,7 @@ if [ ${#need_apt[@]} -gt 0 ] && command -v apt-get >/dev/null; then
   fi
   [[ " ${need_apt[*]} " == *" ffmpeg "* ]] && $SUDO apt-get install -y -qq ffmpeg >/dev/null
   [[ " ${need_apt[*]} " == *" tex "* ]] && $SUDO apt-get install -y -qq --no-install-recommends \
-    texlive-latex-base texlive-latex-recommended texlive-latex-extra >/dev/null
+    texlive-latex-base texlive-latex-recommended texlive-latex-extra poppler-utils >/dev/null
 fi
 
 if [ ! -x .venv/bin/python ]; then

@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             frames = aggregate_results(
-                args.results_dir, args.runs, args.labels, args.rollouts, charts=not args.no_charts
+                args.results_dir, args.runs, args.labels, args.rollouts, charts=not args.no_charts,
+                compile_pdf=not args.no_charts,
             )
         except RecordError as err:
             print(f"error: {err}", file=sys.stderr)

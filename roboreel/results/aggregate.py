@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from roboreel.results.document import compile_table, render_float
 from roboreel.results.latex import render_latex
 from roboreel.results.metadata import default_conf_dirs
 from roboreel.results.plots import write_chart
@@ -22,10 +23,13 @@ def aggregate_results(
     *,
     conf_dirs: Sequence[str | Path] | None = None,
     charts: bool = True,
+    compile_pdf: bool = False,
 ) -> dict[str, pd.DataFrame]:
     """Aggregate every suite label under a results folder and write its table files.
 
-    Each table goes to ``<results_dir>/<table>/``: ``table.csv``, ``table.tex`` and, with
+    Each table goes to ``<results_dir>/<table>/``: ``table.csv``, ``table.tex`` (the bare
+    tabular, to ``\\input``), ``table_float.tex`` (the captioned ``table*``), with
+    ``compile_pdf`` its ``table.pdf`` / ``table.png`` where TeX is installed, and with
     ``charts``, ``chart.png`` / ``chart.pdf``. A table is named by its suite: labels
     ``PD-clean`` and ``PD-distract`` make the one table ``PD`` (both settings); any other
     label is a table of its own.
@@ -38,6 +42,7 @@ def aggregate_results(
         expected_rollouts: the rollouts every run must hold (fewer: a smoke table).
         conf_dirs: config folders for policy / task YAML (default: the repo's ``conf``).
         charts: whether to draw the charts.
+        compile_pdf: whether to compile each float (``pdflatex``, then ``pdftoppm``).
 
     Returns:
         Table name (``ND``, ``PD``, ...) -> its frame, as written to ``table.csv``.
@@ -55,7 +60,12 @@ def aggregate_results(
         out_dir = results_dir / table
         out_dir.mkdir(parents=True, exist_ok=True)
         frame.to_csv(out_dir / "table.csv", index=False)
-        (out_dir / "table.tex").write_text(render_latex(frame, expected_rollouts), encoding="utf-8")
+        tabular = render_latex(frame, expected_rollouts)
+        (out_dir / "table.tex").write_text(tabular, encoding="utf-8")
+        (out_dir / "table_float.tex").write_text(render_float(frame, table, tabular, expected_rollouts),
+                                                 encoding="utf-8")
+        if compile_pdf:
+            compile_table(out_dir)
         if charts:
             write_chart(frame, out_dir, title=table)
         frames[table] = frame

@@ -56,6 +56,8 @@ DEMO_NOTES = {
 CHANCE_NOTE = (r"$^\S$ Not above the random policy on the same bank entries (one-sided exact McNemar "
                r"test on the discordant rollouts, $p \geq 0.05$).")
 _ESCAPED = frozenset("_&%#")
+_TEXT_ESCAPES = {"\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "%": r"\%", "#": r"\#",
+                 "_": r"\_", "^": r"\^{}", "~": r"\~{}"}
 
 
 def escape_latex(text: str) -> str:
@@ -224,7 +226,27 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
         notes.append(LOWPOLY_NOTE)
     notes += _learned_notes(evaluated)
     notes += _reused_notes(evaluated)
+    notes += _not_run_notes(frame)
     return notes
+
+
+def _not_run_notes(frame: pd.DataFrame) -> list[str]:
+    """`--` cells whose jobs failed: one note per row and reason, naming the tasks."""
+    if "not_run" not in frame:
+        return []
+    failed = frame[frame["not_run"].notna()]
+    notes = []
+    for name, rows in failed.groupby("display_name", sort=False):
+        for reason, cells in rows.groupby(rows["not_run"].map(lambda r: r.split(": ", 1)[-1]), sort=False):
+            tasks = ", ".join(escape_latex(str(t)) for t in cells["task"])
+            notes.append(rf"-- Not run ({escape_latex(str(name))}; {tasks}): {_latex_text(reason).rstrip('.')}.")
+    return notes
+
+
+def _latex_text(text: str) -> str:
+    """An error message as plain LaTeX text: every special character escaped, shortened."""
+    text = text if len(text) <= 160 else text[:157] + "..."
+    return "".join(_TEXT_ESCAPES.get(char, char) for char in text)
 
 
 def _reused_notes(evaluated: pd.DataFrame) -> list[str]:

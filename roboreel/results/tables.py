@@ -55,6 +55,7 @@ STAT_COLUMNS = (
     "preset",
     "weights",
     "reused_from",
+    "not_run",
 )
 CHANCE_POLICY, ALPHA = "random", 0.05
 
@@ -215,6 +216,7 @@ def build_table_frame(
     records = with_reused_cells(records, results_dir, labels, conf_dirs)
     records = records[records["label"].isin(labels)]
     tasks = _task_names(results_dir, labels, records)
+    not_run = _not_run(results_dir, labels)
     headers = {t: "\\\\".join(task_header_lines(t, conf_dirs)) for t in tasks}
     rows = []
     for label in labels:
@@ -227,6 +229,7 @@ def build_table_frame(
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]
                 row = _cell_row(label, meta, task, cell, expected_runs, expected_rollouts)
+                row["not_run"] = not_run.get((label, name, task))
                 rows.append({**row, **_chance(row, cell, chance[chance["task"] == task], expected_runs)})
     frame = pd.DataFrame(rows)
     if frame.empty:
@@ -235,6 +238,17 @@ def build_table_frame(
     frame["rank"] = frame["family"].map(family_rank)
     frame = frame.sort_values(["label", "rank", "order", "policy", "task"], na_position="last")
     return _order_columns(frame.drop(columns="rank"), expected_runs).reset_index(drop=True)
+
+
+def _not_run(results_dir: Path, labels: Sequence[str]) -> dict[tuple[str, str, str], str]:
+    """(label, policy, task) -> why jobs of the cell failed (`run<K>.failed.json`), runs named."""
+    from roboreel.protocol.failures import read_failures
+
+    reasons: dict[tuple[str, str, str], dict[str, list[int]]] = {}
+    for f in read_failures(results_dir, labels):
+        reasons.setdefault((f.label, f.policy, f.task), {}).setdefault(f.reason, []).append(f.run)
+    return {cell: "; ".join(f"run {','.join(map(str, sorted(runs)))}: {reason}" for reason, runs in by_reason.items())
+            for cell, by_reason in reasons.items()}
 
 
 def with_reused_cells(records: pd.DataFrame, results_dir: Path, labels: Sequence[str], conf_dirs) -> pd.DataFrame:
@@ -322,6 +336,8 @@ def format_table_text(df: pd.DataFrame) -> str:
         lines.append(f"† incomplete: {row['display_name']} {row['task']}: {row['incomplete']}")
     if (evaluated["above_chance"] == False).any():  # noqa: E712  (None: not tested)
         lines.append("§ not above the random policy on the same bank entries (one-sided exact McNemar, p >= 0.05)")
+    for _, row in frame[frame["not_run"].notna()].iterrows():
+        lines.append(f"-- not run: {row['display_name']} {row['task']}: {row['not_run']}")
     if frame["n_errors"].fillna(0).sum():
         lines.append(f"‡ {int(frame['n_errors'].sum())} errored rollouts, counted as failures")
     return "\n".join(lines)

@@ -1,0 +1,54 @@
+"""The paper's tables as sweeps (`sweeps/<name>.yaml`, `python run.py -m +sweep=<name>`).
+
+A sweep names its table's rows (`sweep.rows`, the paper's, in its order) and the
+reference rows under them (`sweep.references`); its suite sets the tasks and runs. The
+`roboreel.sweep_policies` resolver turns both lists into Hydra's comma list when the
+sweeper reads its parameters, so a row whose policy has no config yet fails at
+composition, listing the policies that exist.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+
+class UnknownRowError(ValueError):
+    """A sweep names a policy that has no config."""
+
+
+def known_policies(conf_dirs: Sequence[Path] | None = None) -> list[str]:
+    """The policies with a config (`conf/policy/<name>.yaml`)."""
+    from roboreel.results.metadata import default_conf_dirs
+
+    dirs = conf_dirs or default_conf_dirs()
+    return sorted({p.stem for d in dirs for p in (Path(d) / "policy").glob("*.yaml")})
+
+
+def sweep_policies(rows: Sequence[str], references: Sequence[str] | None = None) -> str:
+    """`rows` then `references` as a comma list, every name checked against the policy configs.
+
+    Raises:
+        UnknownRowError: a name without `conf/policy/<name>.yaml`, with the list of those that exist.
+    """
+    names = [str(n) for n in (*rows, *(references or ()))]
+    known = known_policies()
+    missing = [n for n in names if n not in known]
+    if missing:
+        raise UnknownRowError(f"the sweep names {', '.join(missing)}, which {'has' if len(missing) == 1 else 'have'} "
+                              f"no conf/policy/<name>.yaml (not built yet); policies that exist: {', '.join(known)}. "
+                              "Add the policy (a file and a YAML), or drop the row with sweep.rows=[...]")
+    if len(set(names)) != len(names):
+        raise UnknownRowError(f"the sweep names a policy twice: {names}")
+    return ",".join(names)
+
+
+def register_resolvers() -> None:
+    """Register `roboreel.sweep_policies` (idempotent)."""
+    if not OmegaConf.has_resolver("roboreel.sweep_policies"):
+        OmegaConf.register_new_resolver("roboreel.sweep_policies", sweep_policies)
+
+
+__all__ = ["UnknownRowError", "known_policies", "register_resolvers", "sweep_policies"]

@@ -1,0 +1,92 @@
+"""The paper's tables as sweeps: their rows, the composition check, keep-going, the float."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pandas as pd
+import pytest
+from omegaconf.errors import InterpolationResolutionError
+
+from tests.conftest import run_py
+from tests.test_results_latex import _cell, _write_policy
+
+PAPER_ROWS = ["seedo", "vlm_pi05", "vid_pi05_uniform", "vid_pi05_keyframes", "vid2robot", "uniskill"]
+
+
+@pytest.mark.parametrize("suite", ["ND", "WD", "ED"])
+def test_a_table_sweep_names_the_papers_rows_in_order(compose, suite):
+    cfg = compose(f"+sweep={suite}", hydra_config=True)
+    assert cfg.suite.name == suite and cfg.eval.rollouts == 20 and cfg.eval.runs == 3
+    params = cfg.hydra.sweeper.params
+    assert params["policy"].split(",") == [*PAPER_ROWS, "oracle", "random"]
+    assert params["eval.run"] == "0,1,2" and len(params["task"].split(",")) == 10
+    tiny = compose(f"+sweep={suite}_tiny", hydra_config=True)
+    rows = tiny.hydra.sweeper.params["policy"].split(",")
+    # Each tiny row is the paper's row, or that row's tiny preset (its defaults chain says so).
+    assert [r.removesuffix("_tiny") for r in rows] == [*PAPER_ROWS, "oracle", "random"]
+    assert tiny.eval.rollouts == 2 and tiny.suite.name == suite and tiny.hydra.sweeper.max_batch_size == 2
+
+
+def test_the_tiny_rows_are_tiny_presets(compose):
+    for row in compose("+sweep=ND_tiny", hydra_config=True).hydra.sweeper.params["policy"].split(","):
+        policy = compose(f"policy={row}").policy
+        assert policy.preset in (None, "tiny") and (policy.preset == "tiny") == row.endswith("_tiny")
+
+
+def test_the_pd_sweep_has_both_settings_and_pointpolicy(compose):
+    params = compose("+sweep=PD", hydra_config=True).hydra.sweeper.params
+    assert params["policy"] == "point_policy,oracle,random" and params["suite.setting"] == "clean,distract"
+    assert compose("+sweep=PD_tiny", hydra_config=True).hydra.sweeper.params["policy"].startswith("point_policy_tiny,")
+
+
+def test_a_row_without_a_policy_config_fails_at_composition_listing_those_that_exist(compose):
+    cfg = compose("+sweep=ND", "sweep.rows=[seedo,rhyme]", hydra_config=True)
+    with pytest.raises(InterpolationResolutionError, match="rhyme, which has no conf/policy/<name>.yaml") as err:
+        _ = cfg.hydra.sweeper.params["policy"]
+    assert "policies that exist: " in str(err.value) and "vid2robot_tiny" in str(err.value)
+    proc = run_py("-m", "+sweep=ND", "sweep.rows=[rhyme]", "task=pick_cube")
+    assert proc.returncode != 0 and "rhyme, which has no conf/policy" in proc.stderr
+
+
+def test_a_failed_job_is_footnoted_reported_and_cleared_when_it_runs(tmp_path):
+    stale = tmp_path / "ND/zero/pick_cube/run0.failed.json"  # an earlier failure of a job that now runs
+    stale.parent.mkdir(parents=True)
+    stale.write_text("{}")
+    proc = run_py("-m", "+sweep=ND", "sweep.rows=[vid2robot_tiny]", "sweep.references=[zero]", "task=pick_cube",
+                  "eval.run=0", "eval.rollouts=1", "task.max_episode_steps=5", "eval.progress_bar=false",
+                  f"checkpoints_dir={tmp_path}/none", f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    assert "1 job of the sweep failed" in proc.stderr and "vid2robot_tiny pick_cube run 0: CheckpointError" in proc.stderr
+    failure = json.loads((tmp_path / "ND/vid2robot_tiny/pick_cube/run0.failed.json").read_text())
+    assert failure["error"].startswith("CheckpointError: no checkpoint at") and "Traceback" in failure["traceback"]
+    assert not stale.exists() and (tmp_path / "ND/zero/pick_cube/run0.jsonl").exists()
+    table = pd.read_csv(tmp_path / "ND/table.csv").set_index("policy")
+    assert table.at["vid2robot_tiny", "status"] == "missing" and "python train.py" in table.at["vid2robot_tiny", "not_run"]
+    tex = (tmp_path / "ND/table_float.tex").read_text()
+    assert r"-- Not run (Vid2Robot (tiny preset); pick\_cube): CheckpointError" in tex
+
+
+def test_each_table_is_a_captioned_labelled_float_compiled_where_tex_is(tmp_path):
+    from roboreel.results import aggregate_results
+
+    _write_policy(tmp_path, "ED", "vid2robot_tiny", "implicit", display_name="Vid2Robot (tiny preset)")
+    _cell(tmp_path, "ED", "vid2robot_tiny", "pick_cube", [1, 2, 0], n=2, preset="tiny", criterion="paper")
+    _write_policy(tmp_path, "PD-clean", "point_policy", "pose_defined")
+    _cell(tmp_path, "PD-clean", "point_policy", "push_cube", [15, 16, 14])
+    aggregate_results(tmp_path, expected_rollouts=2, charts=False, compile_pdf=True)
+    ed = (tmp_path / "ED/table_float.tex").read_text()
+    assert ed.startswith("% Written by roboreel.results (ED)") and r"\begin{table*}[t]" in ed
+    assert r"\input" not in ed and (tmp_path / "ED/table.tex").read_text().strip() in ed  # the tabular, inline
+    assert r"\textbf{Experiment results on the ED test suit($\clubsuit$).}" in ed
+    assert "trained on all tasks using $80$ human demonstration videos and $100$ robot trajectories" in ed
+    assert "over 3 evaluation runs of 2 rollouts" in ed and "Success criterion: paper" in ed
+    assert "Vid2Robot (tiny preset): tiny preset" in ed and r"\emph{Smoke table}" in ed
+    assert r"\label{tab:no_distraction_training_with_distraction_eval_per_task}" in ed
+    assert r"\label{tab:keypoint}" in (tmp_path / "PD/table_float.tex").read_text()
+    if shutil.which("pdflatex") is None:
+        pytest.skip("pdflatex is not installed: the floats are written, not compiled")
+    assert (tmp_path / "ED/table.pdf").read_bytes().startswith(b"%PDF")
+    if shutil.which("pdftoppm"):
+        assert (tmp_path / "PD/table.png").read_bytes().startswith(b"\x89PNG")

@@ -33,18 +33,27 @@ class AggregateTables(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from roboreel.protocol.failures import read_failures
         from roboreel.results import aggregate_results, format_table_text
+        from roboreel.results.seeds import seed_roots, write_seed_tables
 
         results_dir = Path(to_absolute_path(str(config.results_dir)))
         if not results_dir.exists():
             print(f"[roboreel] no results under {results_dir}: nothing to aggregate")
             return
-        labels = sweep_labels(config)
-        tables = aggregate_results(results_dir, expected_runs=int(config.eval.runs), labels=labels,
-                                   expected_rollouts=int(config.eval.rollouts), compile_pdf=True)
-        for name, frame in tables.items():
-            print(f"\n[roboreel] {name} table -> {results_dir / name}/table.{{csv,tex}}")
-            print(format_table_text(frame))
-        failed = read_failures(results_dir, labels)
+        labels, rollouts = sweep_labels(config), int(config.eval.rollouts)
+        roots = seed_roots(results_dir)  # a sweep over train_seed records each seed apart
+        tables = {}
+        for seed, root in roots.items():
+            found = aggregate_results(root, expected_runs=int(config.eval.runs), labels=labels,
+                                      expected_rollouts=rollouts, compile_pdf=True)
+            for name, frame in found.items():
+                tables[name] = tables.get(name, 0) + 1
+                print(f"\n[roboreel] {name} table{'' if seed == 0 else f' (training seed {seed})'} -> "
+                      f"{root / name}/table.{{csv,tex}}")
+                print(format_table_text(frame))
+        for name, n_seeds in tables.items():
+            if n_seeds > 1 and write_seed_tables(results_dir, name, rollouts) is not None:
+                print(f"\n[roboreel] {name} over {n_seeds} training seeds -> {results_dir}/seeds/{name}/table.{{csv,tex}}")
+        failed = [f for root in roots.values() for f in read_failures(root, labels)]
         if failed:
             lines = [f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in failed]
             raise SweepFailed(f"{len(failed)} job{'s' if len(failed) != 1 else ''} of the sweep failed (their cells "

@@ -120,6 +120,7 @@ class RoboReelConfig:
     results_dir: str = "results"
     overwrite: bool = False
     checkpoints_dir: str = "checkpoints"
+    train_seed: int = 0  # the training run (train.py train.seed) whose checkpoints learned rows evaluate
     sweep: Any = None  # a paper table's sweep (sweeps/<name>.yaml): its rows, references, keep_going
 
 
@@ -135,7 +136,7 @@ class TrainConfig:
     demo_ids: list[int] | None = None  # human videos per task (null: the whole train split, 0-79)
     threads: int | None = None      # torch CPU threads (null: torch's default)
     grad_clip: float | None = 1.0
-    out_dir: str = "${checkpoints_dir}/${policy.name}/${suite.train_condition}"
+    out_dir: str = "${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${train.seed}}"
     overwrite: bool = False         # true: move a checkpoint made with another config aside
     device: str = "auto"            # auto (cuda when available) | cpu | cuda
 

@@ -45,10 +45,20 @@ def sweep_policies(rows: Sequence[str], references: Sequence[str] | None = None)
     return ",".join(names)
 
 
+def seed_dir(seed: int | str | None) -> str:
+    """The folder suffix of a training seed: '' for seed 0 (the one run the paper trains), else `/seed<S>`.
+
+    Checkpoints (`<policy>/<condition>/seed<S>/last.pt`) and results (`<results_dir>/seed<S>/`)
+    of other seeds sit beside the default run's, so a seed sweep never mixes with it.
+    """
+    return "" if seed is None or int(seed) == 0 else f"/seed{int(seed)}"
+
+
 def register_resolvers() -> None:
-    """Register `roboreel.sweep_policies` (idempotent)."""
-    if not OmegaConf.has_resolver("roboreel.sweep_policies"):
-        OmegaConf.register_new_resolver("roboreel.sweep_policies", sweep_policies)
+    """Register `roboreel.sweep_policies` and `roboreel.seed_dir` (idempotent)."""
+    for name, fn in (("roboreel.sweep_policies", sweep_policies), ("roboreel.seed_dir", seed_dir)):
+        if not OmegaConf.has_resolver(name):
+            OmegaConf.register_new_resolver(name, fn)
 
 
-__all__ = ["UnknownRowError", "known_policies", "register_resolvers", "sweep_policies"]
+__all__ = ["UnknownRowError", "known_policies", "register_resolvers", "seed_dir", "sweep_policies"]

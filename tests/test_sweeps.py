@@ -90,3 +90,39 @@ def test_each_table_is_a_captioned_labelled_float_compiled_where_tex_is(tmp_path
     assert (tmp_path / "ED/table.pdf").read_bytes().startswith(b"%PDF")
     if shutil.which("pdftoppm"):
         assert (tmp_path / "PD/table.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_a_training_seed_has_its_own_checkpoint_and_results_folder(compose, tmp_path):
+    from tests.conftest import _composer
+    from roboreel.protocol.identity import config_hash, results_root
+
+    default, seeded = compose("policy=vid2robot_tiny"), compose("policy=vid2robot_tiny", "train_seed=42")
+    assert default.policy.checkpoint == "checkpoints/vid2robot_tiny/ND/last.pt"
+    assert seeded.policy.checkpoint == "checkpoints/vid2robot_tiny/ND/seed42/last.pt"
+    assert results_root(seeded) == results_root(default) / "seed42"
+    assert config_hash(seeded) == config_hash(default)  # the checkpoint's sha256 tells them apart, in every record
+    point = compose("policy=point_policy_tiny", "suite=PD", "task=push_cube", "train_seed=7").policy.checkpoint
+    assert point == "checkpoints/point_policy_tiny/PD/seed7/push_cube/last.pt"
+    train = _composer("train")
+    assert train("policy=vid2robot_tiny").train.out_dir == "checkpoints/vid2robot_tiny/ND"
+    assert train("policy=vid2robot_tiny", "train.seed=43", "suite=WD").train.out_dir == "checkpoints/vid2robot_tiny/WD/seed43"
+
+
+def test_the_seed_table_shows_the_spread_over_seeds_beside_the_evaluation_sem(tmp_path):
+    from roboreel.results import aggregate_results
+    from roboreel.results.seeds import write_seed_tables
+
+    for seed, successes in ((0, [10, 12, 14]), (42, [4, 6, 8]), (43, [7, 9, 11])):
+        root = tmp_path / (f"seed{seed}" if seed else "")
+        _write_policy(root, "ND", "vid2robot", "implicit", display_name="Vid2Robot")
+        _cell(root, "ND", "vid2robot", "pick_cube", successes)
+        aggregate_results(root, charts=False)
+    frame = write_seed_tables(tmp_path, "ND")
+    row = frame.set_index("policy").loc["vid2robot"]
+    # Cell means 60, 30, 45 (each run SEM 10/sqrt(3) = 5.8): mean 45.0, sd over seeds 15.0.
+    assert row["mean"] == pytest.approx(45.0) and row["seed_sd"] == pytest.approx(15.0)
+    assert row["sem"] == pytest.approx(5.7735, abs=1e-3) and row["n_seeds"] == 3 and row["seeds"] == "0,42,43"
+    tex = (tmp_path / "seeds/ND/table.tex").read_text()
+    assert r"$45.0 \pm 5.8\;(\pm 15.0)$" in tex.replace(r"\best{", "").replace("}$", "$")
+    assert "Over 3 training seeds (0, 42, 43)" in tex
+    assert write_seed_tables(tmp_path / "seed42", "ND") is None  # one seed: no spread to show

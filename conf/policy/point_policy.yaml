@@ -12,7 +12,7 @@ family: pose_defined
 order: 0
 tasks: null               # every task, one model each
 preset: null
-checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}/${oc.select:task.id,_}/last.pt
+checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${oc.select:train_seed,0}}/${oc.select:task.id,_}/last.pt
 net:
   history: 8              # frames read, `stride` apart (not stated by the paper)
   future: 8               # waypoints predicted; the first is driven to

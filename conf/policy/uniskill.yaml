@@ -12,7 +12,7 @@ family: implicit
 order: 5
 tasks: null
 preset: null
-checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}/last.pt
+checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${oc.select:train_seed,0}}/last.pt
 # The paper loads the released ISD encoder and freezes it. A local state dict of *this*
 # encoder (baselines/uniskill/isd.py; the released weights need converting to its names):
 # loaded and frozen. null: the encoder is trained here by the forward-dynamics stand-in,

@@ -8,7 +8,7 @@ family: implicit
 order: 4
 tasks: null
 preset: null                 # the paper's size
-checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}/last.pt
+checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${oc.select:train_seed,0}}/last.pt
 pretrained: null             # a local torchvision vit_b_16 state dict; null: random init (said in the records)
 allow_visual_mismatch: false
 cameras: [front, hand]

@@ -9,7 +9,7 @@ max_episodes: null         # robot trajectories per task (null: every collected 
 demo_ids: null             # human videos per task (null: the train split, 0-79; eval ids are refused)
 threads: null              # torch CPU threads (null: torch's default)
 grad_clip: 1.0
-out_dir: ${checkpoints_dir}/${policy.name}/${suite.train_condition}
+out_dir: ${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${train.seed}}  # seed 0: no subfolder; seed S: seedS/
 overwrite: false           # true: move a checkpoint trained with another config aside
 device: auto               # auto: cuda when available, else cpu (CUDA RNG is not checkpointed:
                            # a resumed CUDA run matches the uninterrupted one only on the CPU)

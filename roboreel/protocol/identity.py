@@ -22,6 +22,9 @@ HASH_EXCLUDED = (
     "results_dir", "data.root", "demos.root", "bank.data_dir", "overwrite", "logger", "vlm",
     "benchmark_tasks", "policy.checkpoint", "policy.pretrained", "policy.model.checkpoint",
     "policy.model.pretrained", "checkpoints_dir", "policy.reuses",
+    # Which sweep launched a job, and which training seed's checkpoint it reads (like
+    # policy.checkpoint: the checkpoint's sha256 is in every record; seeds record apart).
+    "sweep", "train_seed",
 )
 GPU_EXECUTORS = ("gpu",)
 # Where a policy reaches a server (a served checkpoint, the VLM of its instructions) and how
@@ -133,8 +136,16 @@ def sweep_labels(cfg: DictConfig) -> list[str]:
 
 
 def results_root(cfg: DictConfig) -> Path:
-    """The results folder as an absolute path (Hydra may have changed the working directory)."""
-    return Path(to_absolute_path(str(cfg.results_dir)))
+    """The results folder as an absolute path (Hydra may have changed the working directory).
+
+    Learned rows evaluated from another training seed than 0 (`train_seed=S`) record under
+    `<results_dir>/seed<S>/`: each seed's tables stand alone, and `roboreel.results.seeds`
+    puts them side by side.
+    """
+    from roboreel.sweeps import seed_dir
+
+    seed = OmegaConf.select(cfg, "train_seed", default=0)
+    return Path(to_absolute_path(str(cfg.results_dir) + seed_dir(seed)))
 
 
 def record_path(results_dir: str | Path, label: str, policy: str, task: str, run: int) -> Path:

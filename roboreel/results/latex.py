@@ -132,6 +132,8 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
     body = round_1(row["mean"])
     if not math.isnan(row["sem"]):
         body += rf" \pm {round_1(row['sem'])}"
+    if not math.isnan(row.get("seed_sd", math.nan)):  # a table over training seeds (roboreel.results.seeds)
+        body += rf"\;(\pm {round_1(row['seed_sd'])})"
     if mark == "best":
         body = rf"\best{{{body}}}"
     elif mark == "family":
@@ -191,6 +193,11 @@ def _caption_notes(frame: pd.DataFrame, expected_rollouts: int) -> list[str]:
                      r"not the protocol's $3 \times 20$.")
     for criterion in sorted({c for v in evaluated["criterion"].dropna() for c in str(v).split(",")}):
         notes.append(CRITERION_NOTES.get(criterion, f"Success criterion: {escape_latex(criterion)}."))
+    if "seed_sd" in frame:
+        seeds = sorted({int(s) for v in evaluated["seeds"].dropna() for s in str(v).split(",")})
+        notes.append(rf"Over {len(seeds)} training seeds ({', '.join(map(str, seeds))}): each cell is the mean over "
+                     r"seeds; $\pm s$ the evaluation SEM over runs, averaged over seeds; $(\pm t)$ the standard "
+                     "deviation of the cell mean over seeds.")
     for mode in sorted({m for v in evaluated["demo_mode"].dropna() for m in str(v).split(",")}):
         if mode in DEMO_NOTES:
             notes.append(DEMO_NOTES[mode])

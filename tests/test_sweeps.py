@@ -126,3 +126,14 @@ def test_the_seed_table_shows_the_spread_over_seeds_beside_the_evaluation_sem(tm
     assert r"$45.0 \pm 5.8\;(\pm 15.0)$" in tex.replace(r"\best{", "").replace("}$", "$")
     assert "Over 3 training seeds (0, 42, 43)" in tex
     assert write_seed_tables(tmp_path / "seed42", "ND") is None  # one seed: no spread to show
+
+
+def test_a_sweep_over_training_seeds_records_them_apart_and_tables_the_spread(tmp_path):
+    proc = run_py("-m", "suite=ND", "policy=zero", "task=pick_cube", "eval.run=0", "eval.rollouts=1",
+                  "task.max_episode_steps=5", "eval.progress_bar=false", "train_seed=0,42",
+                  f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (tmp_path / "ND/zero/pick_cube/run0.jsonl").exists() and (tmp_path / "seed42/ND/zero/pick_cube/run0.jsonl").exists()
+    assert (tmp_path / "seed42/ND/table.csv").exists() and "ND table (training seed 42)" in proc.stdout
+    seeds = pd.read_csv(tmp_path / "seeds/ND/table.csv")
+    assert seeds.loc[0, "seeds"] == "0,42" and seeds.loc[0, "n_seeds"] == 2

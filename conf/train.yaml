@@ -16,5 +16,7 @@ data:
 hydra:
   job:
     chdir: false
+  sweeper:
+    params: null   # a suite's sweep (tasks x runs) is run.py's; train.py -m sweeps what its command line says
   run:
     dir: ${train.out_dir}/hydra/${now:%Y%m%d-%H%M%S}

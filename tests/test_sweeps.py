@@ -137,3 +137,18 @@ def test_a_sweep_over_training_seeds_records_them_apart_and_tables_the_spread(tm
     assert (tmp_path / "seed42/ND/table.csv").exists() and "ND table (training seed 42)" in proc.stdout
     seeds = pd.read_csv(tmp_path / "seeds/ND/table.csv")
     assert seeds.loc[0, "seeds"] == "0,42" and seeds.loc[0, "n_seeds"] == 2
+
+
+def test_train_py_sweeps_training_seeds(standin_data, tmp_path):
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO, train_overrides
+
+    args = train_overrides(standin_data, tmp_path / "ck", "train.steps=2", "train.seed=42,43",
+                           f"hydra.sweep.dir={tmp_path}/multirun")
+    proc = subprocess.run([sys.executable, str(REPO / "train.py"), "-m", *args], capture_output=True, text=True,
+                          timeout=600, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert sorted(p.parent.name for p in (tmp_path / "ck").rglob("last.pt")) == ["seed42", "seed43"]
+    assert "python run.py -m suite=ND policy=vid2robot_tiny train_seed=43" in proc.stdout

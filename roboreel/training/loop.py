@@ -202,5 +202,6 @@ class Trainer:
 def train(cfg: DictConfig) -> Path:
     """Train `cfg.policy` on `cfg.suite`'s training set; the path of the final checkpoint."""
     path = Trainer(cfg).run()
-    print(f"checkpoint: {path}\nevaluate it: python run.py -m suite={cfg.suite.name} policy={cfg.policy.name}")
+    seed = f" train_seed={cfg.train.seed}" if int(cfg.train.seed) else ""  # seed S: <condition>/seedS/ (roboreel.sweeps)
+    print(f"checkpoint: {path}\nevaluate it: python run.py -m suite={cfg.suite.name} policy={cfg.policy.name}{seed}")
     return path

@@ -16,10 +16,16 @@ setup:
 run: setup
 	$(PY) run.py -m suite=ND policy=oracle task=pick_cube
 
+# A one-node SLURM for tests/test_slurm.py (needs root and apt; elsewhere the script says why
+# and the SLURM tests skip): its failure never fails the tests.
+LOCAL_SLURM = bash scripts/slurm_local.sh || echo "[slurm] skip: scripts/slurm_local.sh failed (exit $$?); the SLURM tests will skip"
+
 test: setup
+	@$(LOCAL_SLURM)
 	$(PY) -m pytest -m "not slow" -q
 
 test-all: setup
+	@$(LOCAL_SLURM)
 	$(PY) -m pytest -q
 
 bench: setup

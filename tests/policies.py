@@ -25,6 +25,17 @@ class CrashingPolicy(ZeroMotionPolicy):
         return super().act(obs)
 
 
+class UnconfiguredVLMPolicy(CrashingPolicy):
+    """Holds still, but on the rollouts in `crash_on` needs a VLM answer nobody can give."""
+
+    def act(self, obs):
+        if self._rollout in self.crash_on:
+            from roboreel.vlm import VLMNotConfiguredError
+
+            raise VLMNotConfiguredError("no vlm.base_url and no cached answer (a test)")
+        return super().act(obs)
+
+
 class BadShapePolicy(ZeroMotionPolicy):
     """Returns 7-d actions (the gripper forgotten)."""
 

@@ -34,6 +34,18 @@ def test_oracle_run_writes_one_record_per_rollout(compose, tmp_path):
     assert json.loads((tmp_path / "PD-clean/oracle/policy.json").read_text())["family"] == "reference"
 
 
+def test_a_policy_that_cannot_attempt_stops_the_job_and_records_nothing_for_it(compose, tmp_path):
+    from roboreel.vlm import VLMNotConfiguredError
+
+    cfg = compose(*FAST, "policy=zero", "+policy.model.crash_on=[1]", "eval.rollouts=3",
+                  "policy.model._target_=tests.policies.UnconfiguredVLMPolicy", "task.max_episode_steps=5",
+                  f"results_dir={tmp_path}")
+    with pytest.raises(VLMNotConfiguredError, match="no vlm.base_url"):
+        roboreel.run(cfg)
+    # Rollout 0 is a result; rollout 1 was never attempted (a rerun with an endpoint runs 1 and 2).
+    assert [r["rollout"] for r in _lines(tmp_path / "PD-clean/zero/pick_cube/run0.jsonl")] == [0]
+
+
 def test_crashing_policy_is_recorded_and_the_run_goes_on(compose, tmp_path):
     cfg = compose(*FAST, "policy=zero", "+policy.model.crash_on=[1]", "eval.rollouts=3",
                   "policy.model._target_=tests.policies.CrashingPolicy", "task.max_episode_steps=20",

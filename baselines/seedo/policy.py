@@ -5,7 +5,8 @@ through `roboreel.vlm.PlanWriter`, cached per demo) or the plan written from the
 description (`planner: expert`, the offline reference row). The plan is checked against the
 scene (`plan.check_plan`); a plan that cannot be had or carried out makes that sub-env's
 first chunk the error, which the rollout records as its `policy_error` with the plan quoted
-in `policy_info`, and the other sub-envs go on. When the plan is spent (or a primitive
+in `policy_info`, and the other sub-envs go on; a VLM that is not configured or cannot be
+reached stops the job instead (`NotAttempted`: no plan was had, nothing was attempted). When the plan is spent (or a primitive
 fails) the arm holds its pose until the episode ends: a failed rollout, not an error.
 """
 

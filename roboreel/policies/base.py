@@ -94,6 +94,16 @@ class Episode:
     info: dict = field(default_factory=dict)
 
 
+class NotAttempted(RuntimeError):
+    """Nothing can be attempted: what a policy needs is not there (no VLM endpoint and no cached answer).
+
+    Raised in `reset` or `act` (or returned as a sub-env's chunk), it ends the job instead of
+    becoming that rollout's `policy_error`: a record is a result, and a missing endpoint is
+    not one (its records would stand, as finished, once the endpoint is configured). In a
+    sweep the job's failure is kept and footnoted (`roboreel.protocol.failures`).
+    """
+
+
 class Policy:
     """The batched contract (see the module docstring).
 

@@ -5,7 +5,8 @@ the action-chunk queues: each step it asks the policy, once for the batch, only 
 sub-envs whose queue ran dry, executes one action per sub-env still in an episode, and
 finishes sub-envs independently (a finished sub-env is masked: on the CPU it is not
 stepped, on the GPU it holds its last action). A policy or env exception, or a malformed
-chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`.
+chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`;
+`NotAttempted` (no VLM endpoint, say) ends the job instead: it is no rollout's result.
 
 Kept thin on purpose (the runner's overhead over a bare ManiSkill loop is benchmarked):
 observations are assembled only as the policy declares them.
@@ -22,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from roboreel.policies.base import ACTION_DIM, Episode, Policy
+from roboreel.policies.base import ACTION_DIM, Episode, NotAttempted, Policy
 from roboreel.protocol.cell import RolloutSpec
 
 
@@ -100,12 +101,14 @@ class RolloutLoop:
         stop_on_success: end an episode at its first success.
         refill: start a pending rollout in a sub-env as soon as it is free (the CPU); the GPU
             runs one wave of B rollouts at a time.
+        recorder: a `videos.FrameRecorder` filming the saved rollouts after each restore and
+            step (it only reads what the envs rendered), or None.
     """
 
     def __init__(self, envs, policy: Policy, entry: Callable, episode: Callable[[RolloutSpec, int], Episode],
-                 stop_on_success: bool = True, refill: bool = True):
+                 stop_on_success: bool = True, refill: bool = True, recorder=None):
         self.envs, self.policy, self.entry, self.episode = envs, policy, entry, episode
-        self.stop_on_success, self.refill = stop_on_success, refill
+        self.stop_on_success, self.refill, self.recorder = stop_on_success, refill, recorder
         self.wants = tuple(policy.observations)
         self._actions = np.zeros((envs.num_envs, ACTION_DIM), dtype=np.float32)
 
@@ -130,9 +133,13 @@ class RolloutLoop:
             return
         for i, s in zip(idx, specs, strict=True):
             slots[i] = _Slot(s, self.envs.qpos_action(i))
+        if self.recorder is not None:
+            self.recorder.start(idx, [s.rollout for s in specs])
         episodes = [self.episode(s, i) for i, s in zip(idx, specs, strict=True)]  # a bad demo stops the job
         try:
             self.policy.reset(episodes, np.asarray(idx))
+        except NotAttempted:  # nothing was attempted: the job stops, no record is written
+            raise
         except Exception as exc:  # noqa: BLE001  (a crashed policy is a recorded failure)
             for i in idx:
                 yield self._end(slots, i, "policy_error", error_text(exc))
@@ -151,6 +158,8 @@ class RolloutLoop:
             return
         try:
             chunks = split_chunks(self.policy.act(obs, np.asarray(need)), len(need))
+        except NotAttempted:
+            raise
         except Exception as exc:  # noqa: BLE001
             for i in need:
                 yield self._end(slots, i, "policy_error", error_text(exc))
@@ -159,6 +168,8 @@ class RolloutLoop:
         for i, chunk in zip(need, chunks, strict=True):
             slot = slots[i]
             slot.calls, slot.latency = slot.calls + 1, slot.latency + dt
+            if isinstance(chunk, NotAttempted):
+                raise chunk
             if isinstance(chunk, BaseException):
                 yield self._end(slots, i, "policy_error", error_text(chunk))
                 continue
@@ -176,6 +187,8 @@ class RolloutLoop:
         for i, s in enumerate(slots):  # a masked sub-env holds its last action (the GPU steps it)
             actions[i] = s.queue.popleft() if s is not None else actions[i]
         results = self.envs.step(actions, active)
+        if self.recorder is not None:
+            self.recorder.capture([i for i in active if not isinstance(results[i], BaseException)])
         for i in active:
             slot, res = slots[i], results[i]
             if isinstance(res, BaseException):
@@ -201,6 +214,8 @@ class RolloutLoop:
         out.latency_ms = round(1e3 * slot.latency / slot.calls, 3) if slot.calls else None
         out.policy_info = self._safe(lambda: dict(self.policy.episode_info(np.asarray([i]))[0]), {})
         out.seconds = round(time.perf_counter() - slot.t0, 4)
+        if self.recorder is not None:
+            self.recorder.finish(i)
         slots[i] = None
         return slot.spec, out
 

@@ -32,6 +32,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from roboreel.policies.base import NotAttempted
+
 T = TypeVar("T")
 
 
@@ -39,12 +41,16 @@ class VLMError(RuntimeError):
     """A VLM step failed; the message says why and what to do."""
 
 
-class VLMNotConfiguredError(VLMError):
-    """No endpoint is configured and the answer is not cached."""
+class VLMNotConfiguredError(VLMError, NotAttempted):
+    """No endpoint is configured and the answer is not cached (the job stops: not a rollout's failure)."""
 
 
-class VLMEndpointError(VLMError):
-    """The endpoint could not be reached, timed out, or answered with an HTTP error."""
+class VLMEndpointError(VLMError, NotAttempted):
+    """The endpoint could not be reached, timed out, or answered with an HTTP error, after its retries.
+
+    The job stops (a server being down is not the policy failing the task); rerunning it
+    once the endpoint answers runs the rollouts not recorded.
+    """
 
 
 class VLMAnswerError(VLMError):

@@ -8,6 +8,7 @@ would (conf/config.yaml, the suite's sweep, hydra/launcher=slurm unless another 
 named), and the batch script is written by submitit's own `SlurmExecutor`, given the
 parameters `SlurmLauncher.launch` would give it: one array task per Hydra job, i.e. one
 per evaluation run. The array's task list (index: the job's overrides) follows the script.
+Paths hold the dry run's time (`hydra.sweep.dir`); pass `hydra.sweep.dir=...` to both to match.
 """
 
 from __future__ import annotations
@@ -79,8 +80,9 @@ def sbatch_script(launcher: DictConfig, n_jobs: int) -> str:
     params = {k: v for k, v in OmegaConf.to_container(launcher, resolve=True).items() if k != "_target_"}
     writer = ScriptWriter(params.pop("submitit_folder"), max_num_timeout=params.pop("max_num_timeout", 0))
     shared = set(OmegaConf.structured(BaseQueueConf).keys())
-    writer.update_parameters(**writer._convert_parameters({k: v for k, v in params.items() if k in shared and v is not None}),
-                             **{k: v for k, v in params.items() if k not in shared and v is not None})
+    given = {k: v for k, v in params.items() if v is not None}
+    writer.update_parameters(**writer._convert_parameters({k: v for k, v in given.items() if k in shared}),
+                             **{k: v for k, v in given.items() if k not in shared})
     if n_jobs > 1:  # SlurmExecutor._internal_process_submissions submits several jobs as one array
         writer.parameters["map_count"] = n_jobs
     return writer._make_submission_file_text(writer._submitit_command_str, uid="dryrun")

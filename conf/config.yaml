@@ -8,6 +8,7 @@ defaults:
   - policy: oracle
   - eval: default
   - vlm: default
+  - logger: none
   - _self_
 
 # The ten tasks every suite sweeps (a comma list: Hydra's sweep syntax); task=... narrows it.

@@ -7,3 +7,4 @@ progress_bar: true
 demo: paired           # paired | shuffled (another task's video, same id) | blank (black, same length)
 executor: serial       # serial (the reference) | workers (eval.workers processes) | gpu (ManiSkill GPU sim)
 workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record
+save_videos: 0         # the first K rollouts of each run as MP4 (cameras beside the demo) + the cell's contact sheet: <cell>/videos/

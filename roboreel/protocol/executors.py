@@ -2,11 +2,14 @@
 
 - `serial`: one env in the job's process, rollouts in order (the reference).
 - `workers`: `eval.workers=N` spawned processes running whole rollouts each (`pool.py`);
-  `auto` is the free cores. Records come back to the job, the only writer of the run file.
+  `auto` is the free cores. Records (and the frames of filmed rollouts) come back to the
+  job, the only writer of the run file and the videos.
 - `gpu`: ManiSkill's GPU simulation, one sub-env per rollout in one process, the policy
   called once per step for the batch (`gpu.py`). Needs CUDA; refuses privileged policies.
 
 On the CPU the executor never changes a record (tested): same actions, same final state.
+Every executor hands the job's sink each record with the rollout's `Clip` (its frames, when
+`eval.save_videos` films it; else None).
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from roboreel.protocol.cell import RolloutSpec
 from roboreel.protocol.records import RolloutRecord
+from roboreel.protocol.videos import Clip
 from roboreel.registry import Registry
 
 EXECUTORS: Registry[Callable] = Registry("executor", hint="Set eval.executor=serial, workers or gpu.")
+Sink = Callable[[RolloutRecord, Clip | None], None]  # the job's writer: a record and its frames (or None)
 
 
 class ExecutorError(ValueError):
@@ -77,7 +82,7 @@ def check(cfg: DictConfig) -> None:
 
 
 @EXECUTORS.register("serial")
-def serial(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
+def serial(job: Job, sink: Sink) -> None:
     """The reference: one env and the policy in this process."""
     from roboreel.protocol.worker import RolloutWorker
 
@@ -85,13 +90,13 @@ def serial(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
     try:
         worker.prepare_demos(job.demo_ids)
         for record in worker.run(job.todo):
-            sink(record)
+            sink(record, worker.clip(record.rollout))
     finally:
         worker.close()
 
 
 @EXECUTORS.register("workers")
-def workers(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
+def workers(job: Job, sink: Sink) -> None:
     """Whole rollouts in N spawned processes; this process writes the records."""
     from roboreel.protocol.pool import shared_pool
 
@@ -102,7 +107,7 @@ def workers(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
 
 
 @EXECUTORS.register("gpu")
-def gpu(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
+def gpu(job: Job, sink: Sink) -> None:
     """All of a run's rollouts as sub-envs of one ManiSkill GPU env."""
     from roboreel.protocol.gpu import GPUEnvs
     from roboreel.protocol.worker import RolloutWorker
@@ -111,6 +116,6 @@ def gpu(job: Job, sink: Callable[[RolloutRecord], None]) -> None:
     try:
         worker.prepare_demos(job.demo_ids)
         for record in worker.run(job.todo, refill=False):
-            sink(record)
+            sink(record, worker.clip(record.rollout))
     finally:
         worker.close()

@@ -121,6 +121,16 @@ class GPUEnvs:
                                       "use eval.executor=serial or workers for keypoint policies")
         return out
 
+    def views(self, env_idx: Sequence[int]) -> dict[str, np.ndarray]:
+        """What a rollout video films, view -> (B, H, W, 3) uint8 (see `CPUEnvs.views`); the render
+        camera is rendered once for every sub-scene and indexed."""
+        idx = torch.as_tensor(list(env_idx), device=self.u.device)
+        if self.cameras:
+            return {cam: self._obs["sensor_data"][f"{cam}_camera"]["rgb"][idx].cpu().numpy() for cam in self.cameras}
+        from roboreel.protocol.videos import RENDER_VIEW
+
+        return {RENDER_VIEW: self.u.render_rgb_array()[idx].cpu().numpy()}
+
     def _proprio(self, idx: torch.Tensor, prev_actions: np.ndarray) -> np.ndarray:
         agent = self.u.agent
         out = np.empty((len(idx), PROPRIO_DIM), dtype=np.float32)

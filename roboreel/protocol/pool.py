@@ -1,11 +1,12 @@
-"""Worker processes for `eval.executor=workers`: whole rollouts each, only records come back.
+"""Worker processes for `eval.executor=workers`: whole rollouts each, only records (and clips) come back.
 
 Each worker (a spawned process: no forked simulator or CUDA state) builds its own env and
 policy copy from the job's config, then takes planned rollouts one at a time and sends
-back each finished record; the parent is the only writer of the run file. There is one
-message per rollout, none per step. The pool outlives a Hydra job: a multirun's next job
-reuses the started processes (imports and libraries stay loaded), which rebuild only
-their run's objects.
+back each finished record, with the frames of a rollout `eval.save_videos` films (a
+`Clip`, pickled with the message; else None); the parent is the only writer of the run file
+and the videos. There is one message per rollout, none per step. The pool outlives a Hydra
+job: a multirun's next job reuses the started processes (imports and libraries stay
+loaded), which rebuild only their run's objects.
 
 A worker that dies mid-rollout (killed, out of memory) loses only that rollout: the
 parent lets the others finish theirs, records them, and raises `WorkerDied` naming the
@@ -24,6 +25,7 @@ from collections.abc import Callable, Sequence
 
 from roboreel.protocol.cell import RolloutSpec
 from roboreel.protocol.records import RolloutRecord
+from roboreel.protocol.videos import Clip
 
 log = logging.getLogger("roboreel")
 POLL_S = 0.5
@@ -91,7 +93,7 @@ def _worker_main(k: int, inbox, outbox) -> None:
             else:
                 (spec,) = args
                 (record,) = list(worker.run([RolloutSpec(**spec)]))
-                outbox.put(("record", k, record.to_json(), peak_rss_mb()))
+                outbox.put(("record", k, (record.to_json(), worker.clip(record.rollout)), peak_rss_mb()))
         except Exception as exc:  # noqa: BLE001  (reported to the parent, which raises it)
             outbox.put(("failed", k, error_text(exc), peak_rss_mb()))
     if worker is not None:
@@ -131,8 +133,8 @@ class WorkerPool:
                         raise WorkerDied(k, held, self.procs[k].exitcode) from None
 
     def run_job(self, cfg: dict, template: dict, demo_ids: dict[str, list[int]], specs: Sequence[RolloutSpec],
-                sink: Callable[[RolloutRecord], None]) -> None:
-        """Run `specs` over the workers, handing each finished record to `sink` (in this process)."""
+                sink: Callable[[RolloutRecord, Clip | None], None]) -> None:
+        """Run `specs` over the workers, handing each finished record and its clip to `sink` (in this process)."""
         for box in self.inboxes:
             box.put(("job", cfg, template, dict(demo_ids)))
         todo, holding = list(reversed(specs)), {k: "setup" for k in range(self.n)}
@@ -143,7 +145,7 @@ class WorkerPool:
                     held = holding.pop(k)
                     raise WorkerFailed(f"worker {k} failed {_what(held)}: {payload}")
                 if kind == "record":
-                    sink(RolloutRecord.from_json(payload))
+                    _deliver(payload, sink)
                 del holding[k]
                 if todo:
                     spec = todo.pop()
@@ -169,7 +171,7 @@ class WorkerPool:
                 holding.pop(died.args[0], None)
                 continue
             if kind == "record":
-                sink(RolloutRecord.from_json(payload))
+                _deliver(payload, sink)
             holding.pop(k, None)
         self.close()
 
@@ -182,6 +184,11 @@ class WorkerPool:
             if p.is_alive():
                 p.terminate()
                 p.join(timeout=5)
+
+
+def _deliver(payload: tuple, sink) -> None:
+    line, clip = payload
+    sink(RolloutRecord.from_json(line), clip)
 
 
 def _what(held) -> str:

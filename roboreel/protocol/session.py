@@ -4,7 +4,9 @@ The session owns what is the run's alone: its plan (which bank entry and demo ea
 rollout gets), its record log (resume, refusals, the run-file lock) and the per-run
 fields of every record. Where the rollouts are simulated is the executor's business
 (`roboreel.protocol.executors`); the session hands it the rollouts still to do and writes
-each record it gets back.
+each record it gets back, with the video of a rollout `eval.save_videos` films
+(`roboreel.protocol.videos`). At the end it updates the cell's contact sheet and hands the
+run to the configured logger (`logger=none|wandb`, `roboreel.training.loggers`) once.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from roboreel.protocol.identity import (
     write_policy_meta,
 )
 from roboreel.protocol.records import RecordLog, RolloutRecord, record_template
-from roboreel.protocol.worker import build
+from roboreel.protocol.videos import Clip, RunVideos, demo_strip
+from roboreel.protocol.worker import build, saved_videos
 
 log = logging.getLogger("roboreel")
 
@@ -71,6 +74,12 @@ class RunSession:
             preset=OmegaConf.select(cfg, "policy.preset", default=None),
             criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
             config_hash=self.records.config_hash, executor=e.executor)
+        self.cell = self.records.path.parent
+        self.videos = RunVideos(self.cell, e.run) if saved_videos(cfg) else None
+        if self.videos is not None:
+            self.videos.prune(self.records.done)
+        self.logger = build(cfg.logger, out_dir=str(self.cell)) if cfg.get("logger") is not None else None
+        self._demos: dict = {}
 
     def execute(self) -> float:
         """Run every planned rollout not yet recorded; returns the run's success rate (%)."""
@@ -83,8 +92,10 @@ class RunSession:
         bar = tqdm(total=len(todo), desc=f"{self.label}/{self.cfg.policy.name}/{self.task} run{e.run}",
                    disable=not e.progress_bar, unit="rollout", dynamic_ncols=True)
 
-        def sink(record: RolloutRecord) -> None:
+        def sink(record: RolloutRecord, clip: Clip | None = None) -> None:
             self.records.append(record)
+            if clip is not None:
+                self._save_video(record, clip)
             bar.update(1)
             bar.set_postfix(success=f"{self.records.success_rate():.1f}%")
 
@@ -98,7 +109,39 @@ class RunSession:
         log.info("%s %s %s run %d: success %.1f%% over %d rollouts -> %s", self.label, self.cfg.policy.name,
                  self.task, e.run, rate, n, self.records.path)
         print(f"[roboreel] {self.label} {self.cfg.policy.name} {self.task} run {e.run}: {rate:.1f}% success ({n} rollouts)")
+        self._report(rate)
         return rate
+
+    def _save_video(self, record: RolloutRecord, clip: Clip) -> None:
+        """The rollout's MP4, beside the demo it was shown; a video that fails is lost with a warning."""
+        if self.videos is None:
+            return
+        try:
+            self.videos.write(record, clip, self._demo_strip(record, next(iter(clip.frames.values())).shape[1]))
+        except Exception as exc:  # noqa: BLE001  (the record is written; a video is a convenience)
+            log.warning("rollout %d: video not written (%s: %s)", record.rollout, type(exc).__name__, exc)
+
+    def _demo_strip(self, record: RolloutRecord, height: int):
+        """The frames of the demo the policy watched in this rollout (a blank run's are black), or None."""
+        demos = self._demos.get(record.demo_task or self.task)
+        if record.demo_id is None or demos is None:  # no video shown, or a policy that does not watch it
+            return None
+        from roboreel.demos.dataset import BlankDemo
+
+        demo = demos.open(record.demo_id)
+        return demo_strip(BlankDemo(demo) if record.demo_mode == "blank" else demo, demos.cameras[0], height)
+
+    def _report(self, rate: float) -> None:
+        """After the run: the cell's contact sheet, then the logger's one entry for the run."""
+        videos = [] if self.videos is None else self.videos.paths()
+        if self.videos is not None:
+            self.videos.sheet()  # every run's videos on disk, so a cell's sheet grows run by run
+        if self.logger is not None:
+            config = OmegaConf.to_container(self.cfg, resolve=True)
+            config.pop("hydra", None)
+            cell = f"{self.label}/{self.cfg.policy.name}/{self.task}"
+            self.logger.log_run(config=config, records=list(self.records.records), success_rate=rate,
+                                videos=videos, group=cell, name=f"{cell}/run{self.cfg.eval.run}")
 
     def _render_demos(self, keys: dict[str, list[int]]) -> None:
         """Render missing stand-in demos once, here, before any executor opens them.
@@ -112,6 +155,7 @@ class RunSession:
             demos = build(self.cfg.demos, task=task, condition=self.cfg.suite.demo_condition)
             if demos is not None:
                 demos.prepare(ids)
+                self._demos[task] = demos  # the videos read the demos shown from here
 
     def close(self) -> None:
         records = getattr(self, "records", None)

@@ -129,6 +129,16 @@ class CPUEnvs:
             out["object_poses"] = {k: np.stack([p[k] for p in poses]) for k in poses[0]}
         return out
 
+    def views(self, env_idx: Sequence[int]) -> dict[str, np.ndarray]:
+        """What a rollout video films in sub-envs `env_idx`, view -> (B, H, W, 3) uint8: the policy's
+        cameras as last observed, or, for a policy that reads none, the env's render camera (front pose)."""
+        if self.cameras:
+            return {cam: np.stack([self._obs[i]["sensor_data"][f"{cam}_camera"]["rgb"][0].numpy() for i in env_idx])
+                    for cam in self.cameras}
+        from roboreel.protocol.videos import RENDER_VIEW
+
+        return {RENDER_VIEW: np.stack([self.envs[i].unwrapped.render_rgb_array()[0].cpu().numpy() for i in env_idx])}
+
     def step(self, actions: np.ndarray, active: Sequence[int]) -> dict:
         """Step the active sub-envs; {i: (success, terminated, truncated)}, or the exception
         a sub-env raised (its rollout alone becomes an env_error). Inactive ones do not move."""

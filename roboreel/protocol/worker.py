@@ -25,6 +25,7 @@ from roboreel.protocol.cell import RolloutSpec
 from roboreel.protocol.identity import horizon, run_label, suite_distract
 from roboreel.protocol.records import RolloutRecord
 from roboreel.protocol.rollout import RolloutLoop
+from roboreel.protocol.videos import Clip, FrameRecorder
 from roboreel.tasks.criteria import STRICT_VERSION
 from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
@@ -79,9 +80,20 @@ def freeze_gc_once() -> None:
 def build_env(cfg: DictConfig, cameras, **overrides):
     """The task's env as the config describes it (one CPU sub-env unless overridden)."""
     assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
+    env_kwargs = OmegaConf.to_container(cfg.task.env_kwargs, resolve=True)
+    if saved_videos(cfg) and not cameras:
+        # A policy that reads no image is filmed by the render camera: small, not ManiSkill's 512 px.
+        from roboreel.protocol.videos import render_camera_size
+
+        env_kwargs["human_render_camera_configs"] = render_camera_size(cfg.env.camera_width, cfg.env.camera_height)
     return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
                  max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
-                 env_kwargs=OmegaConf.to_container(cfg.task.env_kwargs, resolve=True), assets=assets, **overrides)
+                 env_kwargs=env_kwargs, assets=assets, **overrides)
+
+
+def saved_videos(cfg: DictConfig) -> int:
+    """`eval.save_videos`: how many rollouts of a run are filmed (0 when the config predates the key)."""
+    return int(OmegaConf.select(cfg, "eval.save_videos", default=0) or 0)
 
 
 class RolloutWorker:
@@ -111,6 +123,8 @@ class RolloutWorker:
         self.action_space = self.spec.action_space()
         self.versions = self._versions()
         self._stand_in: dict[int, bool | None] = {}
+        save = saved_videos(cfg)
+        self.recorder = FrameRecorder(self.envs, save, self.spec.control_freq) if save else None
 
     def demos(self, task: str):
         """The evaluation demos of `task` in the suite's condition (a shuffled run shows other tasks')."""
@@ -152,13 +166,21 @@ class RolloutWorker:
     def run(self, specs: Iterable[RolloutSpec], refill: bool = True) -> Iterator[RolloutRecord]:
         """Run the planned rollouts; yield each record as its rollout finishes."""
         loop = RolloutLoop(self.envs, self.policy, self.bank.entry, self.episode,
-                           stop_on_success=self.cfg.eval.stop_on_success, refill=refill)
+                           stop_on_success=self.cfg.eval.stop_on_success, refill=refill, recorder=self.recorder)
         for spec, out in loop.run(specs):
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,
                 demo_id=spec.demo_id, demo_task=spec.demo_task, demo_mode=spec.demo_mode, demo_stand_in=self._stand_in.pop(spec.rollout, None),
                 **dataclasses.asdict(out), sim_backend=self.envs.sim_backend, num_envs=self.envs.num_envs,
                 versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
+
+    def clip(self, rollout: int) -> Clip | None:
+        """The frames of a finished rollout that `eval.save_videos` films, handed over once (else None).
+
+        An executor takes it right after the rollout's record, so at most the rollouts in flight
+        hold frames.
+        """
+        return self.recorder.take(rollout) if self.recorder is not None else None
 
     def close(self) -> None:
         for thing in (getattr(self, "policy", None), getattr(self, "envs", None)):

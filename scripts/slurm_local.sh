@@ -14,8 +14,9 @@ CONF=/etc/slurm/slurm.conf
 t0=$(date +%s)
 
 skip() { echo "[slurm] skip: $*"; exit 0; }
-alive() { [ -f "$1" ] && kill -0 "$(cat "$1")" 2>/dev/null; }
-node_up() { sinfo -h -p "$PARTITION" -o %t 2>/dev/null | grep -qE '^(idle|mix|alloc|comp)'; }
+# A daemon named by its pid file runs (a zombie does not: a container's pid 1 may never reap it).
+alive() { [ -f "$1" ] && ps -o stat= -p "$(cat "$1")" 2>/dev/null | grep -qv '^Z'; }
+node_up() { timeout 20 sinfo -h -p "$PARTITION" -o %t 2>/dev/null | grep -qxE '(idle|mix|alloc|comp)'; }
 
 stop() {
   for pid in "$RUN/slurmd.pid" "$RUN/slurmctld.pid" /run/munge/munged.pid; do
@@ -25,7 +26,8 @@ stop() {
 }
 if [ "${1:-start}" = stop ]; then stop; exit 0; fi
 
-if command -v sinfo >/dev/null && alive "$RUN/slurmctld.pid" && alive "$RUN/slurmd.pid" && node_up; then
+if command -v sinfo >/dev/null && alive /run/munge/munged.pid && alive "$RUN/slurmctld.pid" \
+   && alive "$RUN/slurmd.pid" && node_up; then
   echo "[slurm] up: partition $PARTITION (already running)"; exit 0
 fi
 [ "$(id -u)" -eq 0 ] || skip "not root (the daemons and apt need it)"
@@ -50,7 +52,7 @@ start_munge() {
   chown munge:munge /etc/munge /etc/munge/munge.key /run/munge /var/lib/munge /var/log/munge
   chmod 0700 /etc/munge; chmod 0400 /etc/munge/munge.key; chmod 0755 /run/munge
   if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
-    runuser -u munge -- /usr/sbin/munged
+    runuser -u munge -- /usr/sbin/munged --force  # --force: past a socket a killed munged left
     for _ in $(seq 50); do munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && return 0; sleep 0.1; done
     skip "munged did not start"
   fi

@@ -1,9 +1,11 @@
 """Rollout videos and the wandb evaluation logger, on a real cell (tiny: 2 rollouts of 8 steps, 64 px).
 
 One cell run is shared by the module: ND pick_cube, a blind policy that watches the demo (so
-the env's render camera films it, beside the stand-in demo), `eval.save_videos=1`,
-`logger=wandb` offline. The wandb run is read back from its transaction log with wandb's
-own `Record` protobuf.
+the env's render camera films it, beside the demo), `eval.save_videos=1`, `logger=wandb`
+offline, over one worker process (so the frames come back from another process with their
+record). The wandb run is read back from its transaction log with wandb's own `Record`
+protobuf. A process's first picture costs about 12 s of CPU (the software renderer builds its
+pipelines), so the shared run films in the worker alone and the comparison run films nothing.
 """
 
 from __future__ import annotations
@@ -60,7 +62,8 @@ def cell(tmp_path_factory):
     root = tmp_path_factory.mktemp("videos")
     _write_demos(root / "data")
     overrides = (*WATCHER, *TINY, f"data.root={root}/data")
-    rate = roboreel.run(compose(*overrides, "eval.save_videos=1", "logger=wandb", f"results_dir={root}/results"))
+    rate = roboreel.run(compose(*overrides, "eval.save_videos=1", "logger=wandb", "eval.executor=workers",
+                                "eval.workers=1", f"results_dir={root}/results"))
     return dict(results=root / "results", overrides=overrides, rate=rate, dir=root / "results/ND/zero/pick_cube",
                 compose=compose)
 
@@ -68,6 +71,7 @@ def cell(tmp_path_factory):
 def test_first_rollout_is_filmed_beside_its_demo(cell):
     (video,) = (cell["dir"] / "videos/run0").iterdir()  # save_videos=1: rollout 0 only
     (rec, _) = read_run_file(cell["dir"] / "run0.jsonl")
+    assert rec.executor == "workers"  # filmed in the worker process, written by the job
     outcome = "success" if rec.success else rec.failure_reason
     assert video.name == f"rollout00_bank{rec.bank_entry:03d}_{outcome}.mp4"
     assert re.fullmatch(r"rollout00_bank000_(success|timeout)\.mp4", video.name)
@@ -101,33 +105,16 @@ def test_wandb_run_holds_the_rate_the_video_and_the_records(cell):
 
 @pytest.fixture(scope="module")
 def plain(cell, tmp_path_factory):
-    """The same run without videos (save_videos=0, logger=none): its cell folder."""
+    """The same run without videos (save_videos=0, logger=none), serial: its cell folder."""
     results = tmp_path_factory.mktemp("plain")
     roboreel.run(cell["compose"](*cell["overrides"], f"results_dir={results}"))
     return results / "ND/zero/pick_cube"
 
 
 def test_videos_never_change_a_record_and_logger_none_logs_nothing(cell, plain):
+    """Filmed in a worker and logged to wandb, or serial with neither: the same records."""
     assert _comparable(read_run_file(plain / "run0.jsonl")) == _comparable(read_run_file(cell["dir"] / "run0.jsonl"))
     assert sorted(p.name for p in plain.iterdir()) == ["run0.jsonl"]  # no videos/, no wandb/
-
-
-def test_workers_bring_the_frames_back_and_the_records_stay(cell, plain, tmp_path):
-    """Both rollouts filmed in a worker process: the frames come back with the records.
-
-    One worker: a process's first picture costs about 12 s of CPU (the renderer's pipelines),
-    so a second worker would double that for nothing this test needs.
-    """
-    roboreel.run(cell["compose"](*cell["overrides"], "eval.executor=workers", "eval.workers=1", "eval.save_videos=2",
-                                 f"results_dir={tmp_path}"))
-    records = sorted(read_run_file(tmp_path / "ND/zero/pick_cube/run0.jsonl"), key=lambda r: r.rollout)
-    assert _comparable(records) == _comparable(read_run_file(plain / "run0.jsonl"))
-    videos = sorted((tmp_path / "ND/zero/pick_cube/videos/run0").iterdir())
-    assert [v.name for v in videos] == [f"rollout{r.rollout:02d}_bank{r.bank_entry:03d}_timeout.mp4" for r in records]
-    for video in videos:
-        first, last, n = first_and_last(video)
-        assert first.shape == (SIDE, 2 * SIDE, 3) and n == DEMO_FRAMES
-        assert np.abs(last[:, SIDE:].astype(int) - demo_colour(DEMO_FRAMES - 1)).mean() < 4
 
 
 def test_contact_sheet_covers_every_run_on_disk(cell):
@@ -171,16 +158,14 @@ def test_two_cameras_are_filmed_side_by_side_and_the_demo_plays_in_real_time():
 
 
 @pytest.mark.slow
-def test_a_policy_reading_two_cameras_is_filmed_through_them_in_workers(cell, tmp_path):
-    """Frames from the observation (no render camera) in two worker processes: front | hand, no demo (PD)."""
+def test_a_policy_reading_two_cameras_is_filmed_through_them(cell, tmp_path):
+    """Serial, frames from the observation (no render camera): front | hand, no demo (PD); same records."""
     base = ("suite=PD", "suite.setting=clean", "policy=random", "+policy.model.cameras=[front,hand]", *TINY)
-    compose_cfg = cell["compose"]
-    roboreel.run(compose_cfg(*base, "eval.executor=workers", "eval.workers=2", "eval.save_videos=2",
-                             f"results_dir={tmp_path}/workers"))
-    roboreel.run(compose_cfg(*base, f"results_dir={tmp_path}/serial"))
-    cell_dir = tmp_path / "workers/PD-clean/random/pick_cube"
+    roboreel.run(cell["compose"](*base, "eval.save_videos=2", f"results_dir={tmp_path}/videos"))
+    roboreel.run(cell["compose"](*base, f"results_dir={tmp_path}/plain"))
+    cell_dir = tmp_path / "videos/PD-clean/random/pick_cube"
     records = sorted(read_run_file(cell_dir / "run0.jsonl"), key=lambda r: r.rollout)
-    assert _comparable(records) == _comparable(read_run_file(tmp_path / "serial/PD-clean/random/pick_cube/run0.jsonl"))
+    assert _comparable(records) == _comparable(read_run_file(tmp_path / "plain/PD-clean/random/pick_cube/run0.jsonl"))
     videos = sorted((cell_dir / "videos/run0").iterdir())
     assert [v.name for v in videos] == [f"rollout{r.rollout:02d}_bank{r.bank_entry:03d}_timeout.mp4" for r in records]
     for video, rec in zip(videos, records, strict=True):

@@ -50,22 +50,28 @@ def test_a_row_without_a_policy_config_fails_at_composition_listing_those_that_e
     assert proc.returncode != 0 and "rhyme, which has no conf/policy" in proc.stderr
 
 
-def test_a_failed_job_is_footnoted_reported_and_cleared_when_it_runs(tmp_path):
+def test_a_sweep_over_seeds_keeps_going_past_a_failed_job_and_tables_every_seed(tmp_path):
+    """One multirun: a row without checkpoints (its jobs fail) and zero, over training seeds 0 and 42."""
     stale = tmp_path / "ND/zero/pick_cube/run0.failed.json"  # an earlier failure of a job that now runs
     stale.parent.mkdir(parents=True)
     stale.write_text("{}")
     proc = run_py("-m", "+sweep=ND", "sweep.rows=[vid2robot_tiny]", "sweep.references=[zero]", "task=pick_cube",
                   "eval.run=0", "eval.rollouts=1", "task.max_episode_steps=5", "eval.progress_bar=false",
-                  f"checkpoints_dir={tmp_path}/none", f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
+                  "train_seed=0,42", f"checkpoints_dir={tmp_path}/none", f"results_dir={tmp_path}",
+                  f"hydra.sweep.dir={tmp_path}/multirun")
     assert proc.returncode == 1, proc.stderr[-3000:]
-    assert "1 job of the sweep failed" in proc.stderr and "vid2robot_tiny pick_cube run 0: CheckpointError" in proc.stderr
+    assert "2 jobs of the sweep failed" in proc.stderr and "vid2robot_tiny pick_cube run 0: CheckpointError" in proc.stderr
     failure = json.loads((tmp_path / "ND/vid2robot_tiny/pick_cube/run0.failed.json").read_text())
     assert failure["error"].startswith("CheckpointError: no checkpoint at") and "Traceback" in failure["traceback"]
+    assert "seed42/last.pt" in json.loads((tmp_path / "seed42/ND/vid2robot_tiny/pick_cube/run0.failed.json").read_text())["error"]
     assert not stale.exists() and (tmp_path / "ND/zero/pick_cube/run0.jsonl").exists()
+    assert (tmp_path / "seed42/ND/zero/pick_cube/run0.jsonl").exists() and "ND table (training seed 42)" in proc.stdout
     table = pd.read_csv(tmp_path / "ND/table.csv").set_index("policy")
     assert table.at["vid2robot_tiny", "status"] == "missing" and "python train.py" in table.at["vid2robot_tiny", "not_run"]
     tex = (tmp_path / "ND/table_float.tex").read_text()
     assert r"-- Not run (Vid2Robot (tiny preset); pick\_cube): CheckpointError" in tex
+    seeds = pd.read_csv(tmp_path / "seeds/ND/table.csv").set_index("policy")
+    assert seeds.at["zero", "seeds"] == "0,42" and seeds.at["zero", "n_seeds"] == 2
 
 
 def test_each_table_is_a_captioned_labelled_float_compiled_where_tex_is(tmp_path):
@@ -128,17 +134,7 @@ def test_the_seed_table_shows_the_spread_over_seeds_beside_the_evaluation_sem(tm
     assert write_seed_tables(tmp_path / "seed42", "ND") is None  # one seed: no spread to show
 
 
-def test_a_sweep_over_training_seeds_records_them_apart_and_tables_the_spread(tmp_path):
-    proc = run_py("-m", "suite=ND", "policy=zero", "task=pick_cube", "eval.run=0", "eval.rollouts=1",
-                  "task.max_episode_steps=5", "eval.progress_bar=false", "train_seed=0,42",
-                  f"results_dir={tmp_path}", f"hydra.sweep.dir={tmp_path}/multirun")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert (tmp_path / "ND/zero/pick_cube/run0.jsonl").exists() and (tmp_path / "seed42/ND/zero/pick_cube/run0.jsonl").exists()
-    assert (tmp_path / "seed42/ND/table.csv").exists() and "ND table (training seed 42)" in proc.stdout
-    seeds = pd.read_csv(tmp_path / "seeds/ND/table.csv")
-    assert seeds.loc[0, "seeds"] == "0,42" and seeds.loc[0, "n_seeds"] == 2
-
-
+@pytest.mark.slow  # the composition test above checks the paths; this one trains twice
 def test_train_py_sweeps_training_seeds(standin_data, tmp_path):
     import subprocess
     import sys

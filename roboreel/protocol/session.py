@@ -135,7 +135,10 @@ class RunSession:
         """After the run: the cell's contact sheet, then the logger's one entry for the run."""
         videos = [] if self.videos is None else self.videos.paths()
         if self.videos is not None:
-            self.videos.sheet()  # every run's videos on disk, so a cell's sheet grows run by run
+            try:
+                self.videos.sheet()  # every run's videos on disk, so a cell's sheet grows run by run
+            except Exception as exc:  # noqa: BLE001  (the run is complete; the sheet is a convenience)
+                log.warning("contact sheet not written (%s: %s)", type(exc).__name__, exc)
         if self.logger is not None:
             config = OmegaConf.to_container(self.cfg, resolve=True)
             config.pop("hydra", None)

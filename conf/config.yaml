@@ -16,6 +16,8 @@ benchmark_tasks: bowl_in_plate,close_drawer,empty_basket,open_lid,pick_cube,pres
 
 results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
 checkpoints_dir: checkpoints  # learned policies: <checkpoints_dir>/<policy>/<train condition>/last.pt (train.py)
+train_seed: 0               # which training run learned rows evaluate: seed S reads <train condition>/seedS/last.pt
+                            # (python train.py train.seed=S) and records under <results_dir>/seedS/
 overwrite: false            # true: move a run file made with another config aside (kept as .bak)
 
 env:

@@ -99,8 +99,8 @@ def test_each_table_is_a_captioned_labelled_float_compiled_where_tex_is(tmp_path
 
 
 def test_a_training_seed_has_its_own_checkpoint_and_results_folder(compose, tmp_path):
-    from tests.conftest import _composer
     from roboreel.protocol.identity import config_hash, results_root
+    from tests.conftest import _composer
 
     default, seeded = compose("policy=vid2robot_tiny"), compose("policy=vid2robot_tiny", "train_seed=42")
     assert default.policy.checkpoint == "checkpoints/vid2robot_tiny/ND/last.pt"

@@ -66,6 +66,10 @@ def _train_cmd(root, ckpts, *extra, policy="vid2robot_tiny"):
     return [sys.executable, str(REPO / "train.py"), *train_overrides(root, ckpts, *extra, policy=policy)]
 
 
+# The resume path is the loop's, shared by every learner: CI runs it once (the uniskill run, a
+# minute on two cores, is in the slow set, `make test-all`).
+@pytest.mark.parametrize("tiny_learned", ["vid2robot_tiny", pytest.param("uniskill_tiny", marks=pytest.mark.slow)],
+                         indirect=True)
 def test_sigkilled_training_resumes_to_the_same_losses(tiny_learned, tmp_path):
     """Killed mid-run (SIGKILL), a run resumes from its last checkpoint and logs the losses of
     the uninterrupted run (the shared tiny run: TINY_STEPS steps; here a checkpoint every 5)."""

@@ -139,6 +139,7 @@ class TrainConfig:
     out_dir: str = "${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${train.seed}}"
     overwrite: bool = False         # true: move a checkpoint made with another config aside
     device: str = "auto"            # auto (cuda when available) | cpu | cuda
+    robot_data: str = "collected"   # collected (roboreel.collect folders) | lerobot (their export)
 
 
 @dataclass

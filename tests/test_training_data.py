@@ -82,3 +82,52 @@ def test_robot_depth_is_recorded_and_a_depth_learner_refuses_data_without_it(sta
         meta.write_text(json.dumps({**json.loads(meta.read_text()), "depth": False}))
     with pytest.raises(TrainingDataError, match="collected without depth.*depth=true"):
         TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front",), (32, 32), demo_ids=[0], depth_cameras=("front",))
+
+
+def test_training_reads_the_lerobot_export_through_lerobotdataset(standin_data, compose_train, tmp_path, monkeypatch):
+    """train.robot_data=lerobot: the export of the collected folder, read through LeRobotDataset
+    with delta_timestamps, gives the same episodes (seeds, actions but the final hold, states,
+    frames up to the re-encoding) and trains; a missing export names the export command, and
+    the leakage guard reads the exported seeds."""
+    import pytest
+
+    from roboreel.collect.lerobot_compat import LEROBOT_INSTALL, import_lerobot_dataset
+    from roboreel.collect.lerobot_export import export_lerobot
+    from roboreel.seeds import TRAIN_SEED_START
+    from roboreel.training import LeakageError, TrainingDataError, lerobot_data
+    from roboreel.training.data import TrainingSet
+    from roboreel.training.loop import Trainer
+    from tests.conftest import train_overrides
+
+    try:
+        import_lerobot_dataset()
+    except ImportError as exc:
+        pytest.skip(f"LeRobot, an optional extra, is not installed ({LEROBOT_INSTALL}): {exc}")
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    root = tmp_path / "data"  # the shared stand-in set, plus an export of its robot data
+    root.mkdir()
+    for part in ("robot", "human"):
+        (root / part).symlink_to(standin_data / part)
+    cfg = compose_train(*train_overrides(root, tmp_path / "ckpt", "train.robot_data=lerobot", "train.steps=4"))
+    load = dict(demo_ids=[0], robot_data="lerobot")
+    with pytest.raises(TrainingDataError, match="python -m roboreel.collect export .*lerobot/pick_cube/ND"):
+        TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (32, 32), **load)
+    export_lerobot(root / "robot/pick_cube/ND", lerobot_data.lerobot_dir(root, "pick_cube", "ND"), log=None)
+
+    ours = TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (32, 32), **load)
+    collected = TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (32, 32), demo_ids=[0])
+    assert ours.signature == collected.signature
+    for got, want in zip(ours.data[0].episodes, collected.data[0].episodes, strict=True):
+        assert got.seed == want.seed and got.steps == want.steps - 1
+        np.testing.assert_array_equal(got.actions, want.actions[:-1])
+        np.testing.assert_array_equal(got.proprio, want.proprio[:-1])
+        for cam in ("front", "hand"):
+            assert got.frames[cam].shape == want.frames[cam][:-1].shape
+            diff = np.abs(got.frames[cam].astype(float) - want.frames[cam][:-1].astype(float)).mean()
+            assert diff < 6, f"{cam}: the export's frames differ by {diff:.1f} / 255 on average"
+
+    Trainer(cfg).run()
+    assert (tmp_path / "ckpt/vid2robot_tiny/ND/last.pt").is_file()
+    monkeypatch.setattr(lerobot_data, "BANK_SEED_START", TRAIN_SEED_START)  # as if exported from bank seeds
+    with pytest.raises(LeakageError, match="evaluation bank seed"):
+        TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (16, 16), **load)

@@ -5,6 +5,8 @@ checkpoint_every: 500      # last.pt is rewritten atomically every N steps and a
 log_every: 10
 seed: 0
 tasks: null                # null: all ten tasks; e.g. [pick_cube]
+robot_data: collected      # collected: roboreel.collect's folders (<data.root>/robot/<task>/<cond>);
+                           # lerobot: their export (<data.root>/lerobot/<task>/<cond>), read through LeRobotDataset
 max_episodes: null         # robot trajectories per task (null: every collected one)
 demo_ids: null             # human videos per task (null: the train split, 0-79; eval ids are refused)
 threads: null              # torch CPU threads (null: torch's default)

@@ -2,13 +2,17 @@
 
 Frame t of an episode is (observation t, action t): ``observation.state`` is the 36-d
 proprio before action t, ``observation.images.<cam>`` frame t of the camera's MP4, and
-``action`` the 8-d absolute joint target. The observation after the last action has no
-action, so it is left out (T frames per trajectory). The task string is the task's
-``description`` from ``conf/task/<id>.yaml``. Nothing is pushed to or read from the hub.
+``action`` the 8-d absolute joint target, ``episode_seed`` the episode's reset seed (what
+training's leakage guard checks). The observation after the last action has no action, so
+it is left out (T frames per trajectory). The task string is the task's ``description``
+from ``conf/task/<id>.yaml``. ``meta/roboreel.json`` keeps what the collected meta says of
+the recording (robot, cameras, size, rate), which LeRobot's own metadata has no place for
+and a policy's visual signature needs. Nothing is pushed to or read from the hub.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -23,6 +27,9 @@ from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
 
 ACTION_NAMES = [f"joint_{i}" for i in range(7)] + ["gripper"]
 ROBOT_TYPE = "panda"
+SIDECAR = "meta/roboreel.json"
+# What the sidecar keeps of the collected meta (roboreel.training.data.visual_signature reads it).
+RECORDING_KEYS = ("task", "condition", "robot_uids", "cameras", "width", "height", "fps")
 
 
 def conf_dir() -> Path:
@@ -56,6 +63,7 @@ def lerobot_features(cameras: Sequence[str], width: int, height: int) -> dict:
     features = {
         "observation.state": {"dtype": "float32", "shape": (PROPRIO_DIM,), "names": state_names()},
         "action": {"dtype": "float32", "shape": (len(ACTION_NAMES),), "names": ACTION_NAMES},
+        "episode_seed": {"dtype": "int64", "shape": (1,), "names": None},
     }
     for cam in cameras:
         features[f"observation.images.{cam}"] = {
@@ -74,6 +82,7 @@ def decode_frames(path: Path) -> Iterator[np.ndarray]:
 
 def episode_frames(episode: Path, cameras: Sequence[str]) -> Iterator[dict]:
     """The LeRobot frames of one collected episode, streamed (videos decoded in step)."""
+    seed = np.array([read_meta(episode)["seed"]], dtype=np.int64)
     with h5py.File(episode / f"{TRAJECTORY}.h5", "r") as f:
         actions = f["traj_0/actions"][:]
         proprio = f["traj_0/obs/proprio"][:]
@@ -84,7 +93,7 @@ def episode_frames(episode: Path, cameras: Sequence[str]) -> Iterator[dict]:
         if count == len(actions):
             break  # the observation after the last action has no action
         frame = {"observation.state": proprio[count].astype(np.float32),
-                 "action": actions[count].astype(np.float32)}
+                 "action": actions[count].astype(np.float32), "episode_seed": seed}
         frame.update({f"observation.images.{cam}": img for cam, img in zip(cameras, images, strict=True)})
         yield frame
         count += 1
@@ -132,4 +141,6 @@ def export_lerobot(collected: str | Path, root: str | Path, repo_id: str | None 
         with keep_scheduling():  # SVT-AV1 would leave this process at real-time priority
             dataset.save_episode()
         log(f"export {repo_id} {episode.name}: {time.perf_counter() - start:.1f} s")
+    recording = {k: meta[k] for k in RECORDING_KEYS if k in meta}
+    (root / SIDECAR).write_text(json.dumps(dict(recording, repo_id=repo_id, source=str(collected)), indent=1))
     return root

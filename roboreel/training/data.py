@@ -4,7 +4,9 @@
 (`roboreel.collect`: ``trajectory.h5`` + one MP4 per camera) and the human videos of the
 train split (`roboreel.demos.DemoDataset`, ids 0-79). Frames are decoded once at the
 learner's image size and cached as ``.npy`` beside their source (memory-mapped after
-that), so a training step never decodes video.
+that), so a training step never decodes video. With ``train.robot_data=lerobot`` the robot
+episodes come from the folders' LeRobot export instead, read through `LeRobotDataset`
+(`roboreel.training.lerobot_data`).
 
 Leakage is impossible by construction: a robot episode whose seed lies in the bank range,
 or a demo id of the evaluation split, is refused (`LeakageError`), never skipped.
@@ -186,9 +188,8 @@ class TaskData:
     prompt_demos: dict = field(default_factory=dict)  # demo id -> Demo (keyframes, the VLM's cache)
 
 
-def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None,
-              depth_cameras=()) -> TaskData:
-    """Robot episodes and train-split prompt videos of one task (`selection`: training.TrainingSelection)."""
+def load_collected(task: str, selection, cameras, size, max_episodes: int | None, depth_cameras=()):
+    """(episodes, meta of the first) from a `roboreel.collect` folder."""
     folders = episode_dirs(selection.robot_dir)
     if not folders:
         raise TrainingDataError(f"no robot trajectories of {task}/{selection.condition} in {selection.robot_dir}; "
@@ -199,7 +200,28 @@ def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episo
         raise TrainingDataError(f"{selection.robot_dir} has cameras {meta['cameras']}, the learner reads {list(cameras)}: "
                                 f"collect into another folder with cameras={','.join(cameras)}")
     folders = folders[:max_episodes] if max_episodes else folders
-    episodes = [load_robot_episode(f, cameras, size, depth_cameras) for f in folders]
+    return [load_robot_episode(f, cameras, size, depth_cameras) for f in folders], meta
+
+
+def load_robot(task: str, selection, cameras, size, max_episodes, depth_cameras, robot_data: str):
+    """The task's robot episodes from the collected folders or from their LeRobot export."""
+    if robot_data == "collected":
+        return load_collected(task, selection, cameras, size, max_episodes, depth_cameras)
+    if robot_data != "lerobot":
+        raise ValueError(f"train.robot_data={robot_data!r}: expected collected or lerobot")
+    if depth_cameras:
+        raise TrainingDataError("this learner reads depth, which the LeRobot export does not carry: "
+                                "train it with train.robot_data=collected")
+    from roboreel.training.lerobot_data import load_lerobot_episodes
+
+    data_root = selection.robot_dir.parents[2]  # <root>/robot/<task>/<condition>
+    return load_lerobot_episodes(data_root, task, selection.condition, cameras, size, max_episodes)
+
+
+def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episodes: int | None,
+              depth_cameras=(), robot_data: str = "collected") -> TaskData:
+    """Robot episodes and train-split prompt videos of one task (`selection`: training.TrainingSelection)."""
+    episodes, meta = load_robot(task, selection, cameras, size, max_episodes, depth_cameras, robot_data)
     prompts = load_prompts(task, selection, prompt_camera, size)
     depth = load_prompt_depth(task, selection, prompt_camera, size) if prompt_camera in depth_cameras else {}
     fingerprint = [[task, e.name, e.seed, e.steps, float(e.actions.sum())] for e in episodes]
@@ -276,9 +298,11 @@ class TrainingSet:
 
     @classmethod
     def load(cls, suite, tasks, data_root, cameras, size, prompt_camera="front", max_episodes=None,
-             demo_ids=None, depth_cameras=()):
+             demo_ids=None, depth_cameras=(), robot_data="collected"):
         """`demo_ids` narrows the human videos (a stand-in set); an eval id is still refused.
-        `depth_cameras` also loads those cameras' depth (robot, and the prompt camera's videos)."""
+        `depth_cameras` also loads those cameras' depth (robot, and the prompt camera's videos).
+        `robot_data`: ``collected`` (roboreel.collect's folders) or ``lerobot`` (their export,
+        read through LeRobotDataset: `roboreel.training.lerobot_data`)."""
         from dataclasses import replace
 
         from roboreel.protocol.training import training_selection
@@ -288,7 +312,7 @@ class TrainingSet:
             return replace(sel, human_ids=tuple(int(i) for i in demo_ids)) if demo_ids else sel
 
         return cls([load_task(t, selection(t), tuple(cameras), tuple(size), prompt_camera, max_episodes,
-                              tuple(depth_cameras)) for t in tasks])
+                              tuple(depth_cameras), robot_data) for t in tasks])
 
     def __len__(self) -> int:
         return len(self._index)

@@ -129,7 +129,7 @@ class Trainer:
             return own(cfg.suite, self.tasks, cfg.data.root, cfg.train.demo_ids)
         return TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras, self.learner.image_size,
                                 self.learner.prompt_camera, cfg.train.max_episodes, cfg.train.demo_ids,
-                                getattr(self.learner, "depth_cameras", ()))
+                                getattr(self.learner, "depth_cameras", ()), cfg.train.robot_data)
 
     def resume(self) -> None:
         """Take up ``last.pt`` if a run with this config left one (another config: refused)."""

@@ -39,3 +39,18 @@ def test_reading_a_file_that_is_not_a_wandb_log_fails(tmp_path):
     (tmp_path / "run-x.wandb").write_bytes(b"not a wandb log at all")
     with pytest.raises(ValueError, match="not a wandb transaction log"):
         read_offline_run(tmp_path)
+
+
+def test_a_rerun_evaluation_run_logs_into_the_same_wandb_run(tmp_path, monkeypatch):
+    """The session passes a stable id per evaluation run (name + config hash): logging it
+    again (a finished job run again) resumes that wandb run instead of starting a second."""
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    logger = WandbLogger(tmp_path)
+    for rate in (50.0, 100.0):
+        logger.log_run(config={"eval": {"run": 0}}, records=[], success_rate=rate, videos=[],
+                       group="ND/zero/pick_cube", name="ND/zero/pick_cube/run0", run_id="0123456789abcdef")
+    # Offline, each init writes offline-run-<second>-<id> (one folder when both fall in the same
+    # second); syncing them resumes the one run of that id.
+    dirs = sorted((tmp_path / "wandb").glob("offline-run-*"))
+    assert dirs and all(d.name.endswith("-0123456789abcdef") for d in dirs)
+    assert read_offline_run(dirs[-1])["summary"]["success_rate"] == 100.0

@@ -11,6 +11,7 @@ run to the configured logger (`logger=none|wandb`, `roboreel.training.loggers`) 
 
 from __future__ import annotations
 
+import hashlib
 import logging
 
 from omegaconf import DictConfig, OmegaConf
@@ -143,8 +144,12 @@ class RunSession:
             config = OmegaConf.to_container(self.cfg, resolve=True)
             config.pop("hydra", None)
             cell = f"{self.label}/{self.cfg.policy.name}/{self.task}"
+            name = f"{cell}/run{self.cfg.eval.run}"
+            # One wandb run per evaluation run and config: a re-run (a resumed or finished job)
+            # logs into the same run id, which wandb resumes, instead of a second run of that name.
+            run_id = hashlib.sha1(f"{name}:{self.records.config_hash}".encode()).hexdigest()[:16]
             self.logger.log_run(config=config, records=list(self.records.records), success_rate=rate,
-                                videos=videos, group=cell, name=f"{cell}/run{self.cfg.eval.run}")
+                                videos=videos, group=cell, name=name, run_id=run_id)
 
     def _render_demos(self, keys: dict[str, list[int]]) -> None:
         """Render missing stand-in demos once, here, before any executor opens them.

@@ -40,7 +40,7 @@ class JsonlLogger:
         """After the last step."""
 
     def log_run(self, config: dict, records: Sequence, success_rate: float, videos: Sequence[Path],
-                group: str, name: str) -> None:
+                group: str, name: str, run_id: str | None = None) -> None:
         """An evaluation run, once it ends: nothing here, its run file is its log."""
 
 
@@ -73,13 +73,15 @@ class WandbLogger(JsonlLogger):
             self.run.finish()
 
     def log_run(self, config: dict, records: Sequence, success_rate: float, videos: Sequence[Path],
-                group: str, name: str) -> None:
+                group: str, name: str, run_id: str | None = None) -> None:
         """One wandb run: the resolved config, the success rate in the summary, the records as a
-        table (`RECORD_COLUMNS`; dicts as JSON text) and the saved rollout videos."""
+        table (`RECORD_COLUMNS`; dicts as JSON text) and the saved rollout videos. `run_id`
+        (stable per evaluation run) makes a re-run resume that wandb run, not start another."""
         import wandb
 
         run = wandb.init(project=self.project, entity=self.entity, name=name, group=group, job_type="eval",
-                         mode=self.mode, dir=str(self.path.parent), config=config)
+                         mode=self.mode, dir=str(self.path.parent), config=config, id=run_id,
+                         resume="allow" if run_id else None)
         try:
             run.summary.update(dict(success_rate=success_rate, rollouts=len(records),
                                     successes=sum(bool(r.success) for r in records)))

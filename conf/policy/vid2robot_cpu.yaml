@@ -40,7 +40,7 @@ learner:
   aux_batch: 8
   prompts_per_task: 4
 train:
-  steps: 4500               # 1.35 steps/s measured here on 2 threads: 56 minutes
+  steps: 16000              # 5.0 steps/s measured here on 2 idle threads (64x64 data): 53 minutes
   batch_size: 32
 model:
   # The overfit check (results/learning_check) stalled 4 of 10 grasped cubes under argmax: after

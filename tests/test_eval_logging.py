@@ -49,8 +49,8 @@ def test_a_rerun_evaluation_run_logs_into_the_same_wandb_run(tmp_path, monkeypat
     for rate in (50.0, 100.0):
         logger.log_run(config={"eval": {"run": 0}}, records=[], success_rate=rate, videos=[],
                        group="ND/zero/pick_cube", name="ND/zero/pick_cube/run0", run_id="0123456789abcdef")
-    # Offline, each init writes offline-run-<second>-<id> (one folder when both fall in the same
-    # second); syncing them resumes the one run of that id.
+    # Offline, each init writes offline-run-<second>-<id> (wandb adds -1 when both fall in the
+    # same second); syncing them resumes the one run of that id.
     dirs = sorted((tmp_path / "wandb").glob("offline-run-*"))
-    assert dirs and all(d.name.endswith("-0123456789abcdef") for d in dirs)
+    assert len(dirs) == 2 and all(d.name.split("-")[3] == "0123456789abcdef" for d in dirs)
     assert read_offline_run(dirs[-1])["summary"]["success_rate"] == 100.0

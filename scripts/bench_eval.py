@@ -11,7 +11,9 @@ a tiny learned policy <= 1.3x random.
         --checkpoints ~/.cache/roboreel/smoke/checkpoints [--task pick_cube] [--rollouts 4] [--steps 150] [--size 64]
 
 The checkpoints are the tiny presets' (e.g. from scripts/smoke_table.sh, whose data are
-recorded at 64x64: the evaluation renders at that size).
+recorded at 64x64: the evaluation renders at that size). Run it once before timing on a new
+data root: the first cell that shows demos synthesises the stand-ins it has not yet shown
+(~2 s each), which is data generation, not evaluation (measured: 2.51x instead of 1.24x).
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 `roboreel.collect export` writes a collected folder into a LeRobot dataset at
 ``${data.root}/lerobot/<task>/<condition>``; this reads it through LeRobot's own
 `LeRobotDataset`, with `delta_timestamps` spanning the longest episode, so one item at an
-episode's first frame holds that whole episode (state, action, seed, every camera's frames;
-LeRobot marks the steps past its end ``*_is_pad``). Decoded once at the learner's size and
+episode's first frame holds that whole episode's frames (LeRobot marks the steps past its end ``*_is_pad``);
+state, action and seed come from its table. Frames are decoded once at the learner's size and
 cached as ``.npy`` under the dataset's ``.roboreel-cache/``, as the collected path caches.
 
 A LeRobot episode has T (observation, action) frames: the observation after the last
@@ -54,7 +54,7 @@ def read_recording(folder: Path, task: str, condition: str, data_root) -> dict:
 
 
 def open_dataset(folder: Path, repo_id: str, cameras):
-    """The dataset with `delta_timestamps` over its longest episode for state, action and cameras."""
+    """The dataset with `delta_timestamps` over its longest episode for the cameras."""
     import os
 
     from roboreel.collect.lerobot_compat import import_lerobot_dataset, video_backend
@@ -66,33 +66,37 @@ def open_dataset(folder: Path, repo_id: str, cameras):
     meta = LeRobotDatasetMetadata(repo_id, root=folder)
     longest = max(int(e["length"]) for e in meta.episodes.values())
     deltas = [i / meta.fps for i in range(longest)]
-    keys = [STATE, ACTION] + [f"observation.images.{c}" for c in cameras]
-    return dataset_cls(repo_id, root=folder, delta_timestamps={k: deltas for k in keys},
+    return dataset_cls(repo_id, root=folder, delta_timestamps={f"observation.images.{c}": deltas for c in cameras},
                        video_backend=video_backend())
 
 
 def read_episode(dataset, index: int, cameras, size: tuple[int, int], cache: Path) -> RobotEpisode:
-    """Episode `index` of `dataset` as a `RobotEpisode` (frames cached at `size`)."""
+    """Episode `index` of `dataset` as a `RobotEpisode`: state, action and seed from its table,
+    frames from one `delta_timestamps` item, decoded only when their cache at `size` is missing."""
+    import torch
+
     start = int(dataset.episode_data_index["from"][index])
     length = int(dataset.episode_data_index["to"][index]) - start
-    item = dataset[start]
-    seed = int(item[SEED].reshape(-1)[0])
+    rows = dataset.hf_dataset.select(range(start, start + length))
+    seed = int(torch.stack(list(rows[SEED])).reshape(-1)[0])
     if in_range(seed, BANK_SEED_START):
         raise LeakageError(f"{dataset.root} episode {index}: seed {seed} is an evaluation bank seed; "
                            "training data must come from roboreel.collect's own seed range")
-    if bool(item[f"{ACTION}_is_pad"][:length].any()):
-        raise TrainingDataError(f"{dataset.root} episode {index}: LeRobot padded steps inside the episode")
     h, w = size
-    frames = {}
-    for cam in cameras:
-        def decode(cam=cam):
-            video = item[f"observation.images.{cam}"][:length]  # (T, 3, H, W) in [0, 1]
-            rgb = (video.permute(0, 2, 3, 1).clamp(0, 1) * 255).round().byte().numpy()
-            return resize_images(rgb, size)
+    item = {}  # decoded on the first camera whose cache is missing: every camera at once
 
-        frames[cam] = _cached(cache / f"episode_{index:06d}-{cam}-{h}x{w}.npy", decode)
-    actions = item[ACTION][:length - 1].numpy().astype(np.float32)
-    proprio = item[STATE][:length].numpy().astype(np.float32)
+    def decode(cam):
+        if not item:
+            item.update(dataset[start])
+            if bool(item[f"observation.images.{cam}_is_pad"][:length].any()):
+                raise TrainingDataError(f"{dataset.root} episode {index}: LeRobot padded frames inside the episode")
+        video = item[f"observation.images.{cam}"][:length]  # (T, 3, H, W) in [0, 1]
+        return resize_images((video.permute(0, 2, 3, 1).clamp(0, 1) * 255).round().byte().numpy(), size)
+
+    frames = {cam: _cached(cache / f"episode_{index:06d}-{cam}-{h}x{w}.npy", lambda c=cam: decode(c))
+              for cam in cameras}
+    actions = torch.stack(list(rows[ACTION]))[:length - 1].numpy().astype(np.float32)
+    proprio = torch.stack(list(rows[STATE])).numpy().astype(np.float32)
     return RobotEpisode(f"lerobot_{index:06d}", seed, actions, proprio, frames)
 
 

@@ -140,6 +140,7 @@ class TrainConfig:
     overwrite: bool = False         # true: move a checkpoint made with another config aside
     device: str = "auto"            # auto (cuda when available) | cpu | cuda
     robot_data: str = "collected"   # collected (roboreel.collect folders) | lerobot (their export)
+    idle_tolerance: float | None = None  # rad: drop the robot data's idle steps (data.without_idle); null: keep all
 
 
 @dataclass

@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 FULL_BATCH = {"vid_pi05_uniform": 2, "vid_pi05_keyframes": 2, "vlm_pi05": 2, "expert_pi05": 2}
 
 
-def compose(policy: str):
+def compose(policy: str, overrides: tuple[str, ...] = ()):
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
@@ -37,7 +37,7 @@ def compose(policy: str):
 
     register_configs()
     with initialize_config_dir(str(ROOT / "conf"), version_base="1.3"):
-        return hydra_compose("train", overrides=[f"policy={policy}", "logger=none"])
+        return hydra_compose("train", overrides=[f"policy={policy}", "logger=none", *overrides])
 
 
 def synthetic_set(learner, episodes: int = 4, steps: int = 120, prompts: int = 4):
@@ -65,18 +65,19 @@ def synthetic_set(learner, episodes: int = 4, steps: int = 120, prompts: int = 4
     return TrainingSet([TaskData("pick_cube", eps, videos, {}, [], depth, demos)])
 
 
-def build(policy: str, device: str):
+def build(policy: str, device: str, overrides: tuple[str, ...] = ()):
     from roboreel.protocol.worker import build as build_node
 
-    cfg = compose(policy)
+    cfg = compose(policy, overrides)
     learner = build_node(cfg.policy.learner)
     data = synthetic_set(learner)
     model = learner.build_model(data.stats, ["pick_cube"]).to(device)
     return cfg, learner, model, data
 
 
-def bench(policy: str, steps: int, device: str = "cpu", batch: int | None = None) -> dict:
-    cfg, learner, model, data = build(policy, device)
+def bench(policy: str, steps: int, device: str = "cpu", batch: int | None = None,
+          overrides: tuple[str, ...] = ()) -> dict:
+    cfg, learner, model, data = build(policy, device, overrides)
     opt, sched = learner.optimizer(model, 10_000)
     bs = batch or int(cfg.train.batch_size)
     batch_data = learner.batch(data, np.random.default_rng(0), bs)
@@ -106,12 +107,20 @@ def main(argv=None) -> None:
     ap.add_argument("--full", default="vid2robot,uniskill,vid_pi05_uniform")
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--variant", action="append", default=[], metavar="'LABEL: PRESET OVERRIDE...'",
+                    help="a preset with Hydra overrides, timed beside the presets "
+                         "(e.g. 'patchify: vid2robot_cpu policy.net.stem_channels=null')")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch threads: {args.threads}; device cpu")
     print(f"{'preset':<24}{'batch':>6}{'steps/s':>10}{'planned':>9}{'minutes':>9}{'peak GiB':>10}{'params M':>10}")
-    for p in filter(None, args.presets.split(",")):
-        r = bench(p, args.steps)
+    runs = [(p, p, ()) for p in filter(None, args.presets.split(","))]
+    for v in args.variant:
+        label, _, spec = v.partition(":")
+        preset, *overrides = spec.split()
+        runs.append((label.strip(), preset, tuple(overrides)))
+    for p, preset, overrides in runs:
+        r = bench(preset, args.steps, overrides=overrides)
         minutes = r["planned_steps"] / r["steps_per_s"] / 60
         print(f"{p:<24}{r['batch']:>6}{r['steps_per_s']:>10.2f}{r['planned_steps']:>9}{minutes:>9.1f}"
               f"{r['peak_gib']:>10.2f}{r['params_m']:>10.2f}")

@@ -204,3 +204,21 @@ def test_expectation_decoding_averages_the_arm_bins_and_keeps_the_gripper_comman
     assert exp[0, 0, 7] == arg[0, 0, 7]
     with pytest.raises(ValueError, match="argmax or expectation"):
         net.decode(logits, proprio, "mode")
+
+
+def test_conv_stem_keeps_the_vit_tokens_and_refuses_strides_that_miss_the_patch(tiny_vid2robot):
+    """`net.stem`: torchvision's convolutional stem in place of the patchify, the same token
+    grid (so everything after the ViT is unchanged); strides that do not make the patch are
+    refused with the rule in the message."""
+    from baselines.vid2robot.learner import build_net
+
+    _, _, trainer = tiny_vid2robot
+    net, size, patch = dict(trainer.learner.net), trainer.learner.net["image_size"], trainer.learner.net["patch_size"]
+    plain = build_net(net, ("front", "hand"), ["pick_cube"], trainer.data.stats)
+    stem = [[8, 4, 4]] + [[16, 3, 2]] * (int(np.log2(patch)) - 2)
+    stemmed = build_net(dict(net, stem=stem), ("front", "hand"), ["pick_cube"], trainer.data.stats)
+    frames = torch.randint(0, 255, (2, 3, size, size, 3), dtype=torch.uint8)
+    assert stemmed.frame_tokens(frames).shape == plain.frame_tokens(frames).shape
+    assert any(isinstance(m, torch.nn.GroupNorm) for m in stemmed.vit.modules())
+    with pytest.raises(ValueError, match="must multiply to patch_size"):
+        build_net(dict(net, stem=stem + [[16, 3, 2]]), ("front", "hand"), ["pick_cube"], trainer.data.stats)

@@ -131,3 +131,28 @@ def test_training_reads_the_lerobot_export_through_lerobotdataset(standin_data, 
     monkeypatch.setattr(lerobot_data, "BANK_SEED_START", TRAIN_SEED_START)  # as if exported from bank seeds
     with pytest.raises(LeakageError, match="evaluation bank seed"):
         TrainingSet.load(cfg.suite, ["pick_cube"], root, ("front", "hand"), (16, 16), **load)
+
+
+def test_idle_steps_are_dropped_and_what_stays_is_the_recording(standin_data):
+    """`train.idle_tolerance`: the oracle's holds (arm at its target, gripper unchanged, fingers
+    still) leave the training episodes; every step kept is a recorded (state, frames, action)
+    triple, the final state stays, and the fingerprint says the data changed."""
+    from roboreel.training.data import TaskData, TrainingSet, load_robot_episode, without_idle
+
+    root = standin_data
+    ep = load_robot_episode(root / "robot" / "pick_cube" / "ND" / "episode_000000", ("front", "hand"), (64, 64))
+    lean = without_idle(ep, 0.003)
+    assert 0 < lean.steps < ep.steps  # the planner's stop above the cube and the hold after closing
+
+    def moves(t):  # the definition, written out step by step
+        arm = np.abs(ep.actions[t, :7] - ep.proprio[t, :7]).max() >= 0.003
+        return arm or ep.actions[t, 7] != ep.actions[max(t - 1, 0), 7] or np.abs(ep.proprio[t, 16:18]).max() >= 0.05
+
+    rows = [t for t in range(ep.steps) if moves(t)]
+    assert np.array_equal(lean.actions, ep.actions[rows])
+    assert np.array_equal(lean.proprio, ep.proprio[rows + [ep.steps]])
+    assert np.array_equal(lean.frames["hand"], ep.frames["hand"][rows + [ep.steps]])
+    assert np.array_equal(lean.proprio[-1], ep.proprio[-1]) and len(lean.proprio) == lean.steps + 1
+    data = TrainingSet([TaskData("pick_cube", [ep], {0: ep.frames["front"]}, {})])
+    assert data.without_idle(None) is data
+    assert data.without_idle(0.003).fingerprint != data.fingerprint and len(data.without_idle(0.003)) == lean.steps

@@ -11,6 +11,7 @@ auxiliary losses in `baselines.vid2robot.learner`.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -24,14 +25,15 @@ class ViTTokens(nn.Module):
     """torchvision's ViT trunk, returning every token (class token first), not the class logits."""
 
     def __init__(self, image_size: int, patch_size: int, layers: int, heads: int, width: int, mlp: int,
-                 grad_checkpointing: bool = False):
+                 grad_checkpointing: bool = False, stem: list | None = None):
         super().__init__()
         from roboreel.collect.lerobot_compat import prepare_torchvision
 
         prepare_torchvision()  # torchvision's CUDA-only wheel beside the CPU torch (see there)
         from torchvision.models import VisionTransformer
 
-        self.vit = VisionTransformer(image_size, patch_size, layers, heads, width, mlp)
+        self.vit = VisionTransformer(image_size, patch_size, layers, heads, width, mlp,
+                                     conv_stem_configs=conv_stem(patch_size, stem))
         self.vit.heads = nn.Identity()
         self.grad_checkpointing = grad_checkpointing
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
@@ -48,6 +50,27 @@ class ViTTokens(nn.Module):
             use_ckpt = self.grad_checkpointing and self.training and x.requires_grad
             x = checkpoint(layer, x, use_reentrant=False) if use_ckpt else layer(x)
         return enc.ln(x)
+
+
+def conv_stem(patch_size: int, layers: list | None):
+    """A convolutional stem in place of the ViT's one patchifying convolution (Xiao et al. 2021,
+    "Early convolutions help transformers see better"; Octo tokenises with one too), built by
+    torchvision's `ConvStemConfig`: `layers` is a list of [channels, kernel, stride] whose
+    strides multiply to `patch_size`, so the tokens (and the transformer's cost) stay those of
+    the plain ViT. None: the plain ViT (the paper's). GroupNorm, not torchvision's default
+    BatchNorm: prompt and state frames go through the stem in separate calls, and the batch
+    statistics of either are not the running ones evaluation uses."""
+    if not layers:
+        return None
+    from functools import partial
+
+    from torchvision.models.vision_transformer import ConvStemConfig
+
+    strides = [int(layer[2]) for layer in layers]
+    if int(np.prod(strides)) != patch_size:
+        raise ValueError(f"net.stem {[list(x) for x in layers]}: the strides {strides} must multiply to "
+                         f"patch_size {patch_size} (each layer is [channels, kernel, stride])")
+    return [ConvStemConfig(int(c), int(k), int(st), partial(nn.GroupNorm, 8), nn.ReLU) for c, k, st in layers]
 
 
 class PerceiverLayer(nn.Module):
@@ -106,12 +129,13 @@ class Vid2RobotNet(nn.Module):
                  resampler_dim_head: int, model_dim: int, encoder_layers: int, decoder_layers: int, heads: int,
                  prompt_frames: int, state_frames: int, num_cameras: int, chunk: int, bins: int,
                  num_tasks: int, embed_dim: int = 128, action_dim: int = 8, proprio_dim: int = 36,
-                 use_proprio: bool = True, relative: bool = False, grad_checkpointing: bool = False):
+                 use_proprio: bool = True, relative: bool = False, grad_checkpointing: bool = False,
+                 stem: list | None = None):
         super().__init__()
         self.relative = relative
         self.prompt_frames, self.state_frames, self.num_cameras = prompt_frames, state_frames, num_cameras
         self.chunk, self.bins, self.action_dim, self.use_proprio = chunk, bins, action_dim, use_proprio
-        self.vit = ViTTokens(image_size, patch_size, vit_layers, vit_heads, vit_width, vit_mlp, grad_checkpointing)
+        self.vit = ViTTokens(image_size, patch_size, vit_layers, vit_heads, vit_width, vit_mlp, grad_checkpointing, stem)
         res = dict(dim=vit_width, layers=resampler_layers, num_latents=num_latents, heads=resampler_heads,
                    dim_head=resampler_dim_head)
         self.prompt_resampler = PerceiverResampler(**res, max_frames=prompt_frames)

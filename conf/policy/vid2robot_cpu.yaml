@@ -17,6 +17,10 @@ net:
   vit_heads: 2
   vit_width: 128
   vit_mlp: 256
+  # A convolutional stem (net.stem, model.conv_stem) was tried: [[24, 4, 4], [48, 3, 2], [96, 3, 2]]
+  # ahead of the same 16 tokens, 10k steps in 55 min (3.0 steps/s): 0 / 60 strict like the plain
+  # patchify, the arm at rest above every cube (results/learning_check/attempt4_conv_stem).
+  stem: null
   resampler_layers: 1
   num_latents: 16
   resampler_heads: 2
@@ -40,7 +44,11 @@ learner:
   aux_batch: 8
   prompts_per_task: 4
 train:
-  steps: 16000              # 5.0 steps/s measured here on 2 idle threads (64x64 data): 53 minutes
+  steps: 11000              # ~4.2 steps/s on 2 idle threads (64x64 data): ~45 minutes
+  # The oracle stops ~10 steps above the cube and ~12 after closing; trained on those holds, the
+  # 100-trajectory runs came to rest above every unseen cube (attempts 3 and 4): drop them
+  # (training.data.without_idle: 9,563 of 11,901 steps kept).
+  idle_tolerance: 0.003
   batch_size: 32
 model:
   # The overfit check (results/learning_check) stalled 4 of 10 grasped cubes under argmax: after

@@ -7,6 +7,8 @@ seed: 0
 tasks: null                # null: all ten tasks; e.g. [pick_cube]
 robot_data: collected      # collected: roboreel.collect's folders (<data.root>/robot/<task>/<cond>);
                            # lerobot: their export (<data.root>/lerobot/<task>/<cond>), read through LeRobotDataset
+idle_tolerance: ${oc.select:policy.train.idle_tolerance,null}  # rad: drop steps where the arm holds
+                           # (targets within it of the joints, gripper unchanged, fingers still); null: keep every step
 max_episodes: null         # robot trajectories per task (null: every collected one)
 demo_ids: null             # human videos per task (null: the train split, 0-79; eval ids are refused)
 threads: null              # torch CPU threads (null: torch's default)

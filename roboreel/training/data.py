@@ -175,6 +175,25 @@ def relative_actions(ep: RobotEpisode) -> np.ndarray:
     return np.concatenate(ahead)
 
 
+def without_idle(ep: RobotEpisode, tolerance: float, finger_speed: float = 0.05) -> RobotEpisode:
+    """`ep` without its idle steps: every arm target within `tolerance` (rad) of the arm's joints,
+    the gripper command unchanged and the fingers at rest. The oracle's planner stops at each
+    waypoint (above the cube, ~10 steps; after closing, ~12), so one state is followed in the
+    data by "hold" for a while and then by "move", and a policy that sees no clock holds there
+    for ever: the learning check's arm came to rest above every unseen cube. OpenVLA drops
+    no-op actions from its demonstrations for the same reason. The final state stays; an
+    episode that is idle throughout is kept whole."""
+    a, q = ep.actions, ep.proprio
+    prev_grip = np.concatenate([a[:1, 7], a[:-1, 7]])
+    idle = ((np.abs(a[:, :7] - q[:-1, :7]).max(1) < tolerance) & (a[:, 7] == prev_grip)
+            & (np.abs(q[:-1, 16:18]).max(1) < finger_speed))  # proprio 16:18: finger joint speeds
+    if idle.all() or not idle.any():
+        return ep
+    keep = np.append(np.flatnonzero(~idle), len(a))  # states kept: the non-idle steps and the last
+    return RobotEpisode(ep.name, ep.seed, a[~idle], q[keep], {c: f[keep] for c, f in ep.frames.items()},
+                        {c: d[keep] for c, d in ep.depth.items()})
+
+
 @dataclass
 class TaskData:
     """The training data of one task: robot episodes and prompt videos (demo id -> frames)."""
@@ -313,6 +332,16 @@ class TrainingSet:
 
         return cls([load_task(t, selection(t), tuple(cameras), tuple(size), prompt_camera, max_episodes,
                               tuple(depth_cameras), robot_data) for t in tasks])
+
+    def without_idle(self, tolerance: float | None) -> TrainingSet:
+        """This set with each episode's idle steps dropped (`without_idle`; None: unchanged)."""
+        if tolerance is None:
+            return self
+        from dataclasses import replace
+
+        return TrainingSet([replace(d, episodes=[without_idle(e, tolerance) for e in d.episodes],
+                                    fingerprint=d.fingerprint + [["idle_tolerance", float(tolerance)]])
+                            for d in self.data])
 
     def __len__(self) -> int:
         return len(self._index)

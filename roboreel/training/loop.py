@@ -127,9 +127,10 @@ class Trainer:
         own = getattr(self.learner, "load_data", None)
         if own is not None:
             return own(cfg.suite, self.tasks, cfg.data.root, cfg.train.demo_ids)
-        return TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras, self.learner.image_size,
+        data = TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras, self.learner.image_size,
                                 self.learner.prompt_camera, cfg.train.max_episodes, cfg.train.demo_ids,
                                 getattr(self.learner, "depth_cameras", ()), cfg.train.robot_data)
+        return data.without_idle(cfg.train.idle_tolerance)
 
     def resume(self) -> None:
         """Take up ``last.pt`` if a run with this config left one (another config: refused)."""

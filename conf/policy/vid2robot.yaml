@@ -35,7 +35,6 @@ net:
   use_proprio: true          # a proprio token beside the state latents (the paper's robot has no such token)
   relative: false            # bins over the data's min-max of the absolute action (the paper); true: of action - current joints
   grad_checkpointing: true
-  stem: null                 # the plain patchifying ViT (the paper); [[channels, kernel, stride], ...]: a convolutional stem (model.conv_stem)
 learner:
   _target_: baselines.vid2robot.learner.Vid2RobotLearner
   net: ${policy.net}

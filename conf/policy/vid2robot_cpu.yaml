@@ -20,7 +20,7 @@ net:
   # A convolutional stem (net.stem, model.conv_stem) was tried: [[24, 4, 4], [48, 3, 2], [96, 3, 2]]
   # ahead of the same 16 tokens, 10k steps in 55 min (3.0 steps/s): 0 / 60 strict like the plain
   # patchify, the arm at rest above every cube (results/learning_check/attempt4_conv_stem).
-  stem: null
+  stem: null                 # the plain patchify; [[channels, kernel, stride], ...]: a convolutional stem (model.conv_stem)
   resampler_layers: 1
   num_latents: 16
   resampler_heads: 2

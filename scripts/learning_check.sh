@@ -17,7 +17,7 @@ if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories, 80
   $PY -m roboreel.demos synth task=pick_cube condition=ND ids=0-99 cameras=front data.root=$DATA width=64 height=64
 fi
 
-if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 trajectories (11k steps, ~45 min here)
+if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 trajectories (18k steps, ~55 min here)
   $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA
 fi
 if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, strict: the policy, blank cameras, random

@@ -131,6 +131,36 @@ def test_reloaded_policy_acts_as_the_trained_model(tiny_vid2robot):
     assert policy.provenance()["checkpoint_step"] == 30 and len(policy.provenance()["checkpoint_sha256"]) == 64
 
 
+def test_a_policy_executing_part_of_its_chunk_still_sees_frames_a_chunk_apart(tiny_vid2robot):
+    """`execute=k` looks every k steps, and its history shows steps t, t-C, ... as training sampled them."""
+    from baselines.vid2robot.policy import Vid2RobotPolicy
+    from roboreel.policies.base import EnvSpec, Episode
+
+    _, ckpts, _ = tiny_vid2robot
+    path = str(ckpts / "vid2robot_tiny/ND/last.pt")
+    with pytest.raises(ValueError, match="must divide the chunk"):
+        Vid2RobotPolicy(path, execute=3)
+    spec = EnvSpec(1, -np.ones(8), np.ones(8), 36, ("front", "hand"), (32, 32), "cpu", 30)
+    for execute in (None, 1):
+        policy = Vid2RobotPolicy(path, execute=execute, allow_visual_mismatch=True)
+        chunk, seen, encode = policy.net.chunk, [], policy.net.encode_state
+        policy.net.state_frames = 3  # the tiny preset keeps one frame; the rule is the same for any number
+
+        def record(state, encode=encode, seen=seen):
+            seen.append(state[0][0, :, 0, 0, 0].tolist())  # which step each history frame is from
+            return encode([s[:, -1:] for s in state])
+
+        policy.net.encode_state = record
+        policy.setup(spec)
+        policy.reset([Episode("pick_cube", "", None, None, 0)], np.arange(1))
+        for t in range(0, 2 * chunk + 1, execute or chunk):
+            frame = np.full((1, 32, 32, 3), t, np.uint8)
+            obs = {"images": {"front": frame, "hand": frame}, "proprio": np.zeros((1, 36), np.float32)}
+            assert policy.act(obs, np.arange(1)).shape == (1, execute or chunk, 8)
+        assert seen[0] == [0, 0, 0] and seen[-1] == [0, chunk, 2 * chunk]
+    assert seen[chunk + 1] == [0, 1, chunk + 1]
+
+
 def test_other_visuals_are_refused_unless_allowed(tiny_vid2robot):
     from baselines.vid2robot.policy import Vid2RobotPolicy
     from roboreel.policies.base import EnvSpec

@@ -18,8 +18,8 @@ net:
   vit_width: 128
   vit_mlp: 256
   # A convolutional stem (net.stem, model.conv_stem) was tried: [[24, 4, 4], [48, 3, 2], [96, 3, 2]]
-  # ahead of the same 16 tokens, 10k steps in 55 min (3.0 steps/s): 0 / 60 strict like the plain
-  # patchify, the arm at rest above every cube (results/learning_check/attempt4_conv_stem).
+  # ahead of the same 16 tokens: 0 / 60 strict at 10k steps (attempt 4), 0 / 60 and 1 / 10 of its
+  # own training starts at 14k steps with the holds dropped (attempt 6, results/learning_check).
   stem: null                 # the plain patchify; [[channels, kernel, stride], ...]: a convolutional stem (model.conv_stem)
   resampler_layers: 1
   num_latents: 16
@@ -44,10 +44,11 @@ learner:
   aux_batch: 8
   prompts_per_task: 4
 train:
-  steps: 11000              # ~4.2 steps/s on 2 idle threads (64x64 data): ~45 minutes
+  steps: 18000              # 5.2 steps/s on 2 idle threads (64x64 data): 57.7 min (attempt 7); the VM's speed varies 4-5.5
   # The oracle stops ~10 steps above the cube and ~12 after closing; trained on those holds, the
   # 100-trajectory runs came to rest above every unseen cube (attempts 3 and 4): drop them
-  # (training.data.without_idle: 9,563 of 11,901 steps kept).
+  # (training.data.without_idle: 9,563 of 11,901 steps kept). Without them no run redid more than 1 of
+  # 10 of its own training starts (attempts 6, 7; attempt 3 with them: 5 / 10), bank 0-1 / 60.
   idle_tolerance: 0.003
   batch_size: 32
 model:

@@ -109,7 +109,7 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--variant", action="append", default=[], metavar="'LABEL: PRESET OVERRIDE...'",
                     help="a preset with Hydra overrides, timed beside the presets "
-                         "(e.g. 'patchify: vid2robot_cpu policy.net.stem_channels=null')")
+                         "(e.g. 'stem: vid2robot_cpu policy.net.stem=[[24,4,4],[48,3,2],[96,3,2]]')")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"torch threads: {args.threads}; device cpu")

@@ -11,7 +11,8 @@ auxiliary losses in `baselines.vid2robot.learner`.
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -67,7 +68,7 @@ def conv_stem(patch_size: int, layers: list | None):
     from torchvision.models.vision_transformer import ConvStemConfig
 
     strides = [int(layer[2]) for layer in layers]
-    if int(np.prod(strides)) != patch_size:
+    if math.prod(strides) != patch_size:
         raise ValueError(f"net.stem {[list(x) for x in layers]}: the strides {strides} must multiply to "
                          f"patch_size {patch_size} (each layer is [channels, kernel, stride])")
     return [ConvStemConfig(int(c), int(k), int(st), partial(nn.GroupNorm, 8), nn.ReLU) for c, k, st in layers]

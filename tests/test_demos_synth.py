@@ -109,7 +109,8 @@ def test_second_call_skips_complete_demos(nd_set):
 
 
 def test_stand_in_from_another_scene_version_is_redone(nd_set, tmp_path):
-    """A stand-in rendered before a scene change (ENV_VERSION, DISTRACTOR_VERSION) is stale."""
+    """A stand-in rendered before a scene change (ENV_VERSION, DISTRACTOR_VERSION) or a revised
+    oracle (the solver's revision) is stale; one from before revisions were recorded is revision 1."""
     import json
     import shutil
 
@@ -122,6 +123,10 @@ def test_stand_in_from_another_scene_version_is_redone(nd_set, tmp_path):
     meta = json.loads(meta_path.read_text())
     assert meta["env_version"] == synth_mod.scene_versions(TASK, "ND")["env_version"]
     meta_path.write_text(json.dumps(meta | {"env_version": meta["env_version"] - 1}))
+    assert synth_mod.pending_ids(copy, *args) == [81]
+    meta_path.write_text(json.dumps({k: v for k, v in meta.items() if k != "oracle_revision"}))
+    assert synth_mod.pending_ids(copy, *args) == []  # TASK's solver is at revision 1
+    meta_path.write_text(json.dumps(meta | {"oracle_revision": meta["oracle_revision"] + 1}))
     assert synth_mod.pending_ids(copy, *args) == [81]
 
 

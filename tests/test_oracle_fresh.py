@@ -1,4 +1,5 @@
-"""Each task's oracle solves fresh seeds (never a bank's, a demo's or training data's): 4 of 5."""
+"""Each task's oracle solves fresh seeds (never a bank's, a demo's or training data's): 4 of 5, under
+the strict criterion (which implies the paper's)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def test_fresh_seeds_belong_to_no_range():
 
 @pytest.mark.parametrize("task", TASKS)
 def test_oracle_solves_four_of_five_fresh_seeds(task):
-    env = make_env(task)
+    env = make_env(task, criterion="strict")
     planner, results, seed = None, [], FRESH_START
     while len(results) < 5:
         try:

@@ -167,11 +167,15 @@ class SynthJob:
 
 
 def scene_versions(task: str, condition: str) -> dict:
-    """The scene versions a stand-in is rendered under; a stand-in from other ones is redone."""
+    """The scene versions a stand-in is rendered under; a stand-in from other ones is redone.
+
+    The solver's revision is one of them: the stand-in films the oracle's motions.
+    """
+    from roboreel.oracles import solver_revision
     from roboreel.tasks import TASKS
     from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
-    out = {"env_version": int(TASKS.get(task).ENV_VERSION)}
+    out = {"env_version": int(TASKS.get(task).ENV_VERSION), "oracle_revision": solver_revision(task)}
     return out | ({"distractor_version": DISTRACTOR_VERSION} if condition == "WD" else {})
 
 

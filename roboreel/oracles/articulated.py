@@ -14,7 +14,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import sapien
-from transforms3d.quaternions import quat2mat
+from transforms3d.quaternions import axangle2quat, qmult, quat2mat
 
 from roboreel.oracles.base import OracleFailure
 from roboreel.oracles.grasps import DOWN, grasp_pose
@@ -53,6 +53,21 @@ def top_down_q(forward: np.ndarray, near: np.ndarray | None = None) -> np.ndarra
         return q
     flip = (sapien.Pose(q=q) * sapien.Pose(q=[0, 0, 0, 1])).q
     return max((q, flip), key=lambda c: abs(float(np.dot(c, near))))
+
+
+def fingertips_lead(q: np.ndarray, push: np.ndarray, degrees: float) -> np.ndarray:
+    """`q` pitched by `degrees` about the horizontal normal of `push`, its fingers tilted towards `push`.
+
+    Pointing straight down, the hand's body and wrist camera sit above and 5-6 cm ahead of
+    the fingertips, so they meet a vertical face before the fingers do; tilted forward the
+    fingertips lead (measured at 45 degrees: the camera ends 2-3 cm behind them).
+    """
+    axis = np.cross([0.0, 0.0, 1.0], push)
+    for sign in (1.0, -1.0):
+        pitched = qmult(axangle2quat(axis, sign * np.deg2rad(degrees)), q)
+        if quat2mat(pitched)[:, 2] @ push >= 0.0:
+            return pitched
+    raise AssertionError("unreachable: one of the two pitches tilts the fingers towards the push")
 
 
 NUDGES = (0.0, 5e-4, -5e-4, 1e-3, -1e-3)  # m, along the motion
@@ -116,31 +131,35 @@ def slide_along(env, planner, direction: np.ndarray, distance: float, gripper: f
     return screw_to(planner, sapien.Pose(p=tcp.p + distance * unit, q=tcp.q), gripper, what, settle=hold)
 
 
-def push_drawer_closed(env, planner, standoff: float = 0.05, leave_open: float = 0.04,
-                       clearance: float = 0.10, back_off: float = 0.05) -> Iterator[np.ndarray]:
-    """Push the env's task drawer (`env.drawer_joint` / `env.drawer_link`) in.
+def push_drawer_closed(env, planner, standoff: float = 0.05, leave_open: float = 0.01,
+                       clearance: float = 0.10, back_off: float = 0.05, pitch_deg: float = 45.0,
+                       hold: int = 10) -> Iterator[np.ndarray]:
+    """Push the env's task drawer (`env.drawer_joint` / `env.drawer_link`) in to its stop.
 
     Args:
         env: an env with the `DrawerCabinetMixin` cabinet.
         planner: the `PandaPlanner`.
         standoff: TCP distance in front of the handle bar's centre before the push.
-        leave_open: opening at which the handle bar's centre would sit at the final TCP;
-            the bar and the fingers are in the way, so the drawer ends a little further
-            in (measured: 3.3 cm open), while the hand and its camera stay clear of the
-            cabinet's front.
+        leave_open: opening at which the handle bar's centre would sit at the final TCP.
+            The pitched fingertips meet the bar ahead of the TCP, so the drawer reaches its
+            stop (measured: 0.0 cm open on bank entries 0-59 of both banks, against 3.3 cm
+            with the hand pointing straight down, when its camera met the cabinet front).
         clearance: height above the handle from which the fingers come down.
         back_off: how far the TCP withdraws along the axis after the push.
+        pitch_deg: forward tilt of the hand (`fingertips_lead`); 40-50 degrees all close
+            the drawer on entries 0-19.
+        hold: steps the push's end is held, so the drawer is at rest against its stop
+            before the hand withdraws (the strict criterion asks for it at rest).
     """
     joint, link = env.drawer_joint, env.drawer_link
     push = -joint_axis(joint)
     push[2] = 0.0
     push /= np.linalg.norm(push)
     handle = link_point(link, env.cabinet_spec.extra["handle_centers"][link.name])
-    # Either half turn: the wrist camera, 5-6 cm ahead of the TCP when it faces the
-    # cabinet, stays 2 cm clear of the front at the end (`leave_open`).
-    q = top_down_q(-push, near=env.agent.tcp.pose.sp.q)
+    # Either half turn of the camera side: the camera-away one is often beyond joint 7's range.
+    q = fingertips_lead(top_down_q(-push, near=env.agent.tcp.pose.sp.q), push, pitch_deg)
     start = sapien.Pose(p=handle - standoff * push, q=q)
     yield from descend_onto(env, planner, start, GRIPPER_CLOSED, clearance, "to the handle")
     travel = standoff + joint_position(env.cabinet, joint) - leave_open
-    yield slide_along(env, planner, push, travel, GRIPPER_CLOSED, "push along the drawer axis")
+    yield slide_along(env, planner, push, travel, GRIPPER_CLOSED, "push along the drawer axis", hold=hold)
     yield slide_along(env, planner, -push, back_off, GRIPPER_CLOSED, "back off")

@@ -21,6 +21,16 @@ SOLVERS: Registry[Solver] = Registry(
 )
 
 
+def solver_revision(task: str) -> int:
+    """The revision of `task`'s solver (its `revision` attribute, 1 when unset).
+
+    A solver whose motions change gets the next revision, so what was made with the old
+    motions is known by it: stand-in demos are redone (`roboreel.demos.synth`) and the
+    oracle's records name it (`OraclePolicy.provenance`).
+    """
+    return int(getattr(SOLVERS.get(task), "revision", 1))
+
+
 class OracleFailure(RuntimeError):
     """The oracle found no plan for a phase (the start state is then not admitted to a bank)."""
 

@@ -1,8 +1,9 @@
 """Oracle for close_drawer: waypoints along the live prismatic axis of the bottom drawer.
 
-Closed fingers pointing down come down in front of the drawer's handle bar, then the TCP
-moves straight along the drawer's closing direction (minus the joint's live axis) until
-the drawer is nearly shut (`roboreel.oracles.articulated.push_drawer_closed`).
+Closed fingers, the hand pitched 45 degrees so their tips lead, come down in front of the
+drawer's handle bar; the TCP then moves straight along the drawer's closing direction
+(minus the joint's live axis) until the drawer is at its stop, holds, and backs off
+(`roboreel.oracles.articulated.push_drawer_closed`).
 """
 
 from __future__ import annotations
@@ -19,3 +20,6 @@ from roboreel.oracles.base import SOLVERS
 def solve(env, planner) -> Iterator[np.ndarray]:
     """Push the open bottom drawer closed along its live joint axis."""
     yield from push_drawer_closed(env, planner)
+
+
+solve.revision = 2  # 2: the hand pitched so the fingertips lead; the drawer reaches its stop (strict)

@@ -109,3 +109,6 @@ def solve(env, planner) -> Iterator[np.ndarray]:
     yield from pick_toy(env, planner)
     yield from place_in_drawer(env, planner)
     yield from push_drawer_closed(env, planner)
+
+
+solve.revision = 2  # 2: the hand pitched so the fingertips lead; the drawer reaches its stop (strict)

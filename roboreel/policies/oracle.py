@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from roboreel.oracles import SOLVERS, OracleFailure, PandaPlanner
+from roboreel.oracles import SOLVERS, OracleFailure, PandaPlanner, solver_revision
 from roboreel.policies.base import Episode, SimplePolicy
 
 
@@ -59,3 +59,8 @@ class OraclePolicy(SimplePolicy):
 
     def info(self) -> dict:
         return {"oracle_failure": self.failure} if self.failure else {}
+
+    def provenance(self) -> dict:
+        # Task-agnostic (it is asked before any episode): the solvers past their first revision.
+        revised = {task: solver_revision(task) for task in SOLVERS.names() if solver_revision(task) != 1}
+        return {"solver_revisions": ",".join(f"{t}={r}" for t, r in sorted(revised.items()))}

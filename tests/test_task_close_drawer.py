@@ -53,3 +53,31 @@ def test_a_restored_start_measures_against_its_own_opening(env):
     assert abs(float(base.initial_opening[0]) - want) < 1e-6
     assert float(info["drawer_closed_frac"][0]) == pytest.approx(0.0, abs=1e-5)
     assert torch.allclose(info["drawer_initial_opening"], base.initial_opening)
+
+
+def test_pitched_hand_tilts_its_fingers_towards_the_push_by_the_angle():
+    import numpy as np
+    from transforms3d.quaternions import quat2mat
+
+    from roboreel.oracles.articulated import fingertips_lead, top_down_q
+
+    for push in (np.array([1.0, 0.0, 0.0]), np.array([-0.5, np.sqrt(3) / 2, 0.0])):
+        fingers = quat2mat(fingertips_lead(top_down_q(-push), push, 45.0))[:, 2]
+        assert fingers @ push == pytest.approx(np.sin(np.pi / 4))
+        assert fingers[2] == pytest.approx(-np.cos(np.pi / 4))
+
+
+@pytest.mark.parametrize("distract", [False, True])
+def test_oracle_shuts_the_drawer_to_its_stop_under_strict(distract):
+    """Pointing straight down, the hand's camera met the cabinet front 3.3 cm short of the stop."""
+    from roboreel.banks.bank import EvaluationBank, restore
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+
+    env = make_env("close_drawer", distract=distract, criterion="strict")
+    bank, planner = EvaluationBank("close_drawer", distract), PandaPlanner(env.unwrapped)
+    for i in (0, 1):
+        restore(env, bank.entry(i))
+        assert run_solver(env, SOLVERS.get("close_drawer"), planner)["success"], i
+        stop = float(env.unwrapped.drawer_joint.limits[0][0])
+        assert float(env.unwrapped.drawer_opening()[0]) - stop < 0.005
+    env.close()

@@ -11,8 +11,12 @@ entries spread over the whole bank, so a grown bank's new entries are replayed t
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
     python scripts/oracle_report.py [--seeds 50] [--bank 20] [--spread 20] [--tasks ...] [--determinism 10] [--jobs 2]
+                                    [--criterion strict]
 
-With --tasks, the rows of the other tasks already in report.csv are kept.
+With --tasks, the rows of the other tasks already in report.csv are kept. With `--criterion
+strict` every figure is read by the strict criterion (bank replays from the `ND-strict` /
+`WD-strict` records; fresh seeds always run here, the build logs being the paper's) and the
+report is `report-strict.{md,csv}`.
 """
 
 from __future__ import annotations
@@ -44,13 +48,13 @@ def _solve(env, task):
     return res["success"], res["steps"], time.perf_counter() - t0
 
 
-def fresh_seeds(task: str, distract: bool, n: int) -> dict:
+def fresh_seeds(task: str, distract: bool, n: int, criterion: str = "paper") -> dict:
     """The oracle on the first `n` seeds from 4,000,000 that have a layout."""
     from roboreel.banks.build import settle
     from roboreel.tasks import make_env
     from roboreel.tasks.base import LayoutError
 
-    env = make_env(task, distract=distract)
+    env = make_env(task, distract=distract, criterion=criterion)
     outs, seed, no_layout = [], REPORT_SEED_START, 0
     while len(outs) < n:
         seed += 1
@@ -92,7 +96,7 @@ def _fresh_stats(rows: pd.DataFrame, no_layout: int, source: str) -> dict:
                 fresh_source=source)
 
 
-def bank_replay(task: str, distract: bool, m: int, start: int = 0) -> dict:
+def bank_replay(task: str, distract: bool, m: int, start: int = 0, criterion: str = "paper") -> dict:
     """The oracle run here on `m` entries spread over entries `start` .. the bank's last."""
     from roboreel.banks import BankError, EvaluationBank, restore
     from roboreel.tasks import make_env
@@ -101,7 +105,7 @@ def bank_replay(task: str, distract: bool, m: int, start: int = 0) -> dict:
         bank = EvaluationBank(task, distract)
     except BankError:
         return dict(bank_success=float("nan"), bank_n=0, bank_source="no bank")
-    env = make_env(task, distract=distract)
+    env = make_env(task, distract=distract, criterion=criterion)
     # Spread over the whole bank, so entries appended by a later build are replayed too.
     picks = sorted({int(i) for i in np.linspace(start, len(bank) - 1, min(m, len(bank) - start))})
     wins = 0
@@ -113,7 +117,7 @@ def bank_replay(task: str, distract: bool, m: int, start: int = 0) -> dict:
                 bank_source=f"run here (entries {picks[0]}-{picks[-1]})")
 
 
-def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict | None:
+def bank_from_records(task: str, distract: bool, m: int, results: Path, criterion: str = "paper") -> dict | None:
     """Bank replay from the suite's `policy=oracle` records on the current bank, if there are `m`."""
     from roboreel.banks import BankError, EvaluationBank
 
@@ -121,7 +125,7 @@ def bank_from_records(task: str, distract: bool, m: int, results: Path) -> dict 
         bank = EvaluationBank(task, distract)
     except BankError:
         return None
-    suite = "WD" if distract else "ND"
+    suite = ("WD" if distract else "ND") + ("-strict" if criterion == "strict" else "")
     from roboreel.protocol.records import read_run_file
 
     recs = [r for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl")) for r in read_run_file(f)]
@@ -138,7 +142,7 @@ def _on_current_bank(record: dict, bank) -> bool:
     return bank.started_record(record) if "bank_entry_sha256" in v else v.get("bank_sha256") == bank.sha256
 
 
-def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = False) -> list:
+def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = False, criterion: str = "paper") -> list:
     """The oracle's outcome on the first `m` bank entries in a new process, in entry order."""
     order = f"reversed(range(min({m}, len(bank))))" if reverse else f"range(min({m}, len(bank)))"
     code = (
@@ -146,7 +150,7 @@ def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = Fals
         "from roboreel.banks import EvaluationBank, restore\n"
         "from roboreel.oracles import SOLVERS, PandaPlanner, run_solver\n"
         "from roboreel.tasks import make_env\n"
-        f"env = make_env({task!r}, distract={distract}); bank = EvaluationBank({task!r}, {distract})\n"
+        f"env = make_env({task!r}, distract={distract}, criterion={criterion!r}); bank = EvaluationBank({task!r}, {distract})\n"
         "out = []\n"
         f"for i in {order}:\n"
         "    restore(env, bank.entry(i)); r = run_solver(env, SOLVERS.get(" + repr(task) + "), PandaPlanner(env.unwrapped))\n"
@@ -160,11 +164,12 @@ def one_process_outcomes(task: str, distract: bool, m: int, reverse: bool = Fals
     return out[::-1] if reverse else out
 
 
-def determinism(task: str, distract: bool, m: int) -> dict:
+def determinism(task: str, distract: bool, m: int, criterion: str = "paper") -> dict:
     # The second process solves the entries in the opposite order, so a plan that leaned on
     # what ran before it in the process (an unseeded random stream) would show up here.
     # Counted: same outcome (success), and same trajectory (steps and final joint positions).
-    a, b = one_process_outcomes(task, distract, m), one_process_outcomes(task, distract, m, reverse=True)
+    a = one_process_outcomes(task, distract, m, criterion=criterion)
+    b = one_process_outcomes(task, distract, m, reverse=True, criterion=criterion)
     same_outcome = sum(x[0] == y[0] for x, y in zip(a, b, strict=True))
     identical = sum(x == y for x, y in zip(a, b, strict=True))
     return dict(same_outcome=f"{same_outcome}/{len(a)}", identical_trajectory=f"{identical}/{len(a)}")
@@ -176,14 +181,17 @@ def report_row(cell: tuple[str, bool], args: dict) -> dict:
 
     task, distract = cell
     row = dict(task=task, distract=distract, paper_steps=OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps)
-    logged = None if task in args["run_fresh"] else fresh_from_build_log(task, distract, args["seeds"])
-    row |= logged or fresh_seeds(task, distract, args["seeds"])
-    row |= bank_from_records(task, distract, args["bank"], args["results"]) or bank_replay(task, distract, args["bank"])
+    crit = args["criterion"]
+    use_log = crit == "paper" and task not in args["run_fresh"]  # the builder admits by the paper's criterion
+    logged = fresh_from_build_log(task, distract, args["seeds"]) if use_log else None
+    row |= logged or fresh_seeds(task, distract, args["seeds"], crit)
+    row |= (bank_from_records(task, distract, args["bank"], args["results"], crit)
+            or bank_replay(task, distract, args["bank"], criterion=crit))
     if args["spread"]:  # the entries beyond the protocol's 60, grown later, replayed by today's oracle
-        spread = bank_replay(task, distract, args["spread"], start=PROTOCOL_ENTRIES)
+        spread = bank_replay(task, distract, args["spread"], start=PROTOCOL_ENTRIES, criterion=crit)
         row |= dict(spread_success=spread["bank_success"], spread_n=spread["bank_n"])
     if args["determinism"]:
-        row |= determinism(task, distract, args["determinism"])
+        row |= determinism(task, distract, args["determinism"], crit)
     return row
 
 
@@ -203,6 +211,8 @@ def main() -> None:
     ap.add_argument("--spread", type=int, default=0,
                     help="also replay this many entries spread over entries 60 .. the bank's last")
     ap.add_argument("--jobs", type=int, default=1, help="rows computed in parallel (one simulator each)")
+    ap.add_argument("--criterion", choices=("paper", "strict"), default="paper",
+                    help="the success criterion every figure is read by (strict: report-strict.{md,csv})")
     args = ap.parse_args()
 
     cells = [(task, distract) for task in args.tasks for distract in (False, True)]
@@ -212,15 +222,16 @@ def main() -> None:
             rows.append(row)
             print(json.dumps(row), flush=True)
     frame = pd.DataFrame(rows)
-    old = args.out / "report.csv"
+    name = "report" if args.criterion == "paper" else f"report-{args.criterion}"
+    old = args.out / f"{name}.csv"
     if old.exists():  # rows of tasks not recomputed this time are kept
         kept = pd.read_csv(old)
         frame = pd.concat([kept[~kept.task.isin(args.tasks)], frame], ignore_index=True)
-    print(write_report(frame, args.out))
+    print(write_report(frame, args.out, name))
 
 
-def write_report(frame: pd.DataFrame, out: Path) -> str:
-    """Judge every row against the targets, write report.{csv,md}, return the table as text."""
+def write_report(frame: pd.DataFrame, out: Path, name: str = "report") -> str:
+    """Judge every row against the targets, write `name`.{csv,md}, return the table as text."""
     frame = frame.drop(columns="meets_target", errors="ignore").sort_values(["task", "distract"])
     frame = frame.reset_index(drop=True)
     for col in ("fresh_n", "bank_n", "spread_n"):
@@ -231,9 +242,10 @@ def write_report(frame: pd.DataFrame, out: Path) -> str:
     if "spread_success" in frame:
         frame["meets_target"] &= frame.spread_success.isna() | (frame.spread_success == 100.0)
     out.mkdir(parents=True, exist_ok=True)
-    frame.to_csv(out / "report.csv", index=False)
+    frame.to_csv(out / f"{name}.csv", index=False)
     text = frame.to_string(index=False, float_format=lambda v: f"{v:.1f}")
-    (out / "report.md").write_text(f"# Oracle report\n\n```\n{text}\n```\n")
+    title = "Oracle report" + ("" if name == "report" else f" ({name.removeprefix('report-')} criterion)")
+    (out / f"{name}.md").write_text(f"# {title}\n\n```\n{text}\n```\n")
     return text
 
 

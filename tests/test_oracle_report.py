@@ -54,3 +54,17 @@ def test_bank_replay_counts_only_records_on_the_current_bank(report, tmp_path):
     got = report.bank_from_records("pick_cube", False, 4, tmp_path)
     assert got["bank_n"] == 4 and got["bank_success"] == 75.0
     assert report.bank_from_records("pick_cube", False, 5, tmp_path) is None
+
+
+def test_strict_bank_replay_reads_the_strict_records_only(report, tmp_path):
+    bank = EvaluationBank("pick_cube", False)
+    cell = dict(task="pick_cube", policy="oracle", run=0)
+    for label, success in (("ND", True), ("ND-strict", False)):
+        folder = tmp_path / label / "oracle" / "pick_cube"
+        folder.mkdir(parents=True)
+        lines = [RolloutRecord(**cell, suite=label, rollout=i, bank_entry=i, success=success, error=None,
+                               versions=dict(bank_entry_sha256=bank.entry_sha256(i))).to_json() + "\n" for i in range(2)]
+        (folder / "run0.jsonl").write_text("".join(lines))
+    assert report.bank_from_records("pick_cube", False, 2, tmp_path)["bank_success"] == 100.0
+    strict = report.bank_from_records("pick_cube", False, 2, tmp_path, criterion="strict")
+    assert strict["bank_success"] == 0.0 and strict["bank_source"] == "ND-strict policy=oracle records"

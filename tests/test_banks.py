@@ -166,3 +166,20 @@ def test_bank_build_resumes_where_it_stopped(tmp_path):
     log = pd.read_csv(attempts_path(tmp_path, "push_cube-clean"))
     assert log.seed.tolist() == list(range(first["seed_start"], second["seed_end"] + 1))
     assert (log.outcome == "admitted").sum() == 3 and (log.steps[log.outcome == "admitted"] > 0).all()
+
+
+def test_relog_writes_the_missing_start_of_the_attempts_log_and_checks_the_bank(tmp_path):
+    import pandas as pd
+
+    from roboreel.banks.build import attempts_path, build_bank, relog_bank
+
+    build_bank("push_cube", False, size=3, data_dir=tmp_path, log=lambda _m: None)
+    path = attempts_path(tmp_path, "push_cube-clean")
+    full = pd.read_csv(path, keep_default_na=False)
+    full.iloc[2:].to_csv(path, index=False)  # a bank whose log starts late, as six shipped ones did
+    out = relog_bank("push_cube", False, data_dir=tmp_path, log=lambda _m: None)
+    assert (out["relogged"], out["in_bank"], out["disagree"]) == (2, 2, [])
+    log = pd.read_csv(path, keep_default_na=False)
+    cols = ["seed", "outcome", "steps"]
+    assert log[cols].equals(full[cols])  # the same attempts, in seed order, each seed once
+    assert log.source.iloc[:2].str.startswith("relog").all() and (log.source.iloc[2:] == "build").all()

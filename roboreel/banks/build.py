@@ -202,3 +202,52 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
             log(f"[bank {key}] {len(entries)}/{size} admitted, {attempted} attempted, {time.time() - t0:.0f}s")
     env.close()
     return meta
+
+
+def _same_entry(a: BankEntry, b: BankEntry) -> bool:
+    return (a.seed, a.distractor_names, sorted(a.state)) == (b.seed, b.distractor_names, sorted(b.state)) and all(
+        np.array_equal(a.state[k], b.state[k]) for k in a.state)
+
+
+def relog_bank(task: str, distract: bool, data_dir: Path | None = None, log=print) -> dict:
+    """Write the attempts log of the seeds a bank was built from before its log was kept.
+
+    Each seed from BANK_SEED_START to the first logged one (the bank's last seed when it has
+    no log) is attempted again exactly as the builder does (reset, settle, snapshot, restore,
+    oracle), and its row is logged with `source` saying so. The bank itself is never changed:
+    a seed in the bank must give the same entry, bit for bit, and be solved again; a seed
+    not in the bank is logged as it goes today. Returns counts, with the seeds that disagree.
+    """
+    import datetime as _dt
+
+    import pandas as pd
+
+    from roboreel.banks.bank import EvaluationBank
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver, solver_revision
+    from roboreel.tasks import make_env
+
+    data_dir = Path(data_dir or DATA_DIR)
+    bank, key = EvaluationBank(task, distract, data_dir=data_dir), bank_key(task, distract)
+    path = attempts_path(data_dir, key)
+    old = pd.read_csv(path, dtype={"reason": str}, keep_default_na=False) if path.exists() else None
+    stop = int(old.seed.min()) if old is not None and len(old) else bank.entry(len(bank) - 1).seed + 1
+    in_bank = {bank.entry(i).seed: bank.entry(i) for i in range(len(bank)) if bank.entry(i).seed < stop}
+    env, solver = make_env(task, distract=distract), SOLVERS.get(task)
+    source = f"relog {_dt.date.today().isoformat()} (solver revision {solver_revision(task)})"
+    rows, changed, t0 = [], [], time.time()
+    for seed in range(BANK_SEED_START, stop):
+        entry, row = attempt(env, seed, lambda e: run_solver(e, solver, PandaPlanner(e.unwrapped)))
+        banked = in_bank.get(seed)
+        if (banked is None) != (entry is None) or (banked is not None and not _same_entry(entry, banked)):
+            changed.append(seed)
+        rows.append(row | dict(source=source))
+        if len(rows) % 20 == 0:
+            log(f"[relog {key}] {len(rows)}/{stop - BANK_SEED_START} seeds, {len(changed)} disagree, {time.time() - t0:.0f}s")
+    env.close()
+    frame = pd.DataFrame(rows)
+    if old is not None:
+        frame = pd.concat([frame, old.assign(source=old.get("source", "build"))], ignore_index=True)
+    tmp = path.with_name(path.name + ".tmp")
+    frame.sort_values("seed", kind="stable").to_csv(tmp, index=False)
+    os.replace(tmp, path)
+    return dict(key=key, relogged=len(rows), in_bank=len(in_bank), disagree=changed)

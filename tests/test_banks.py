@@ -178,7 +178,7 @@ def test_relog_writes_the_missing_start_of_the_attempts_log_and_checks_the_bank(
     full = pd.read_csv(path, keep_default_na=False)
     full.iloc[2:].to_csv(path, index=False)  # a bank whose log starts late, as six shipped ones did
     out = relog_bank("push_cube", False, data_dir=tmp_path, log=lambda _m: None)
-    assert (out["relogged"], out["in_bank"], out["disagree"]) == (2, 2, [])
+    assert (out["relogged"], out["in_bank"], out["disagree"], out["newly_solved"]) == (2, 2, [], [])
     log = pd.read_csv(path, keep_default_na=False)
     cols = ["seed", "outcome", "steps"]
     assert log[cols].equals(full[cols])  # the same attempts, in seed order, each seed once

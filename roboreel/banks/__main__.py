@@ -43,7 +43,7 @@ def main(argv: list[str]) -> None:
         out = relog_bank(opts["task"], opts.get("distract", False), opts.get("data_dir"))
         print(out)
         if out["disagree"]:
-            raise SystemExit(f"seeds whose outcome or entry differs from the bank: {out['disagree']}")
+            raise SystemExit(f"bank seeds not reproduced (unsolved, or another state): {out['disagree']}")
         return
     build_bank(opts.pop("task"), opts.pop("distract", False), **opts)
 

@@ -214,9 +214,10 @@ def relog_bank(task: str, distract: bool, data_dir: Path | None = None, log=prin
 
     Each seed from BANK_SEED_START to the first logged one (the bank's last seed when it has
     no log) is attempted again exactly as the builder does (reset, settle, snapshot, restore,
-    oracle), and its row is logged with `source` saying so. The bank itself is never changed:
-    a seed in the bank must give the same entry, bit for bit, and be solved again; a seed
-    not in the bank is logged as it goes today. Returns counts, with the seeds that disagree.
+    oracle), and its row is logged with `source` saying so. The bank itself is never changed.
+    A seed in the bank must give the same entry, bit for bit, and be solved again (else it is
+    in `disagree`). A seed the build did not admit that today's oracle solves is logged
+    `not_admitted` (in `newly_solved`): its plan changed since, or timed out then.
     """
     import datetime as _dt
 
@@ -234,15 +235,21 @@ def relog_bank(task: str, distract: bool, data_dir: Path | None = None, log=prin
     in_bank = {bank.entry(i).seed: bank.entry(i) for i in range(len(bank)) if bank.entry(i).seed < stop}
     env, solver = make_env(task, distract=distract), SOLVERS.get(task)
     source = f"relog {_dt.date.today().isoformat()} (solver revision {solver_revision(task)})"
-    rows, changed, t0 = [], [], time.time()
+    rows, disagree, newly, t0 = [], [], [], time.time()
     for seed in range(BANK_SEED_START, stop):
         entry, row = attempt(env, seed, lambda e: run_solver(e, solver, PandaPlanner(e.unwrapped)))
         banked = in_bank.get(seed)
-        if (banked is None) != (entry is None) or (banked is not None and not _same_entry(entry, banked)):
-            changed.append(seed)
+        if banked is not None and (entry is None or not _same_entry(entry, banked)):
+            disagree.append(seed)
+            row["reason"] = ("in the bank, " + ("unsolved today" if entry is None else "a different state today")
+                             + (f": {row['reason']}" if row["reason"] else ""))[:200]
+        elif banked is None and entry is not None:
+            newly.append(seed)
+            row |= dict(outcome="not_admitted", reason="solved by today's oracle; not admitted when the bank was built")
         rows.append(row | dict(source=source))
         if len(rows) % 20 == 0:
-            log(f"[relog {key}] {len(rows)}/{stop - BANK_SEED_START} seeds, {len(changed)} disagree, {time.time() - t0:.0f}s")
+            log(f"[relog {key}] {len(rows)}/{stop - BANK_SEED_START} seeds, {len(disagree)} disagree, "
+                f"{len(newly)} newly solved, {time.time() - t0:.0f}s")
     env.close()
     frame = pd.DataFrame(rows)
     if old is not None:
@@ -250,4 +257,4 @@ def relog_bank(task: str, distract: bool, data_dir: Path | None = None, log=prin
     tmp = path.with_name(path.name + ".tmp")
     frame.sort_values("seed", kind="stable").to_csv(tmp, index=False)
     os.replace(tmp, path)
-    return dict(key=key, relogged=len(rows), in_bank=len(in_bank), disagree=changed)
+    return dict(key=key, relogged=len(rows), in_bank=len(in_bank), disagree=disagree, newly_solved=newly)

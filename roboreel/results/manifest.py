@@ -24,12 +24,17 @@ def _sha256(path: Path) -> str:
 
 
 def code_commit(repo: Path | None = None) -> str | None:
-    """The checkout's commit (with `+dirty` when it has uncommitted changes), or None outside git."""
+    """The checkout's commit (with `+dirty` when it has uncommitted changes), or None outside git.
+
+    Changes under `results/` do not count: a run rewrites its committed table there after
+    every cell, and that must not mark its own later records dirty (measured: it did).
+    """
     repo = repo or Path(__file__).resolve().parents[2]
     try:
         head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
                               check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)results"],
                                capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None

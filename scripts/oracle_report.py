@@ -2,12 +2,12 @@
 
 Per task and distract setting: the oracle's success over N fresh seeds, mean solve time
 and trajectory length next to the paper's mean oracle lengths, and its success when
-replaying M bank entries. Nothing is run twice: fresh-seed figures come from the bank
-builder's attempt log when it holds N seeds with a layout (every seed the builder tried
-is one the oracle had never seen, logged before any filtering), and bank-replay figures
-from the `policy=oracle` records of the ND / WD suites when they hold M rollouts on the
-current bank. Otherwise the script runs them itself (fresh seeds from 4,000,000; bank
-entries spread over the whole bank, so a grown bank's new entries are replayed too).
+replaying M bank entries. Fresh seeds are always run here, from 4,000,000: seeds no bank
+ever admitted or rejected (the builder's attempt log gives the bank's admission rate
+beside them, `build_admitted_pct`). Bank-replay figures come from the `policy=oracle`
+records of the ND / WD suites when they hold M rollouts on the current bank; otherwise
+the script replays entries spread over the whole bank, so a grown bank's new entries are
+replayed too.
 Writes `results/oracle/report.{md,csv}` and prints the table.
 
     python scripts/oracle_report.py [--seeds 50] [--bank 20] [--spread 20] [--tasks ...] [--determinism 10] [--jobs 2]
@@ -15,8 +15,7 @@ Writes `results/oracle/report.{md,csv}` and prints the table.
 
 With --tasks, the rows of the other tasks already in report.csv are kept. With `--criterion
 strict` every figure is read by the strict criterion (bank replays from the `ND-strict` /
-`WD-strict` records; fresh seeds always run here, the build logs being the paper's) and the
-report is `report-strict.{md,csv}`.
+`WD-strict` records) and the report is `report-strict.{md,csv}`.
 """
 
 from __future__ import annotations
@@ -70,21 +69,17 @@ def fresh_seeds(task: str, distract: bool, n: int, criterion: str = "paper") -> 
     return _fresh_stats(rows, no_layout, "run here, seeds 4,000,000+")
 
 
-def fresh_from_build_log(task: str, distract: bool, n: int) -> dict | None:
-    """The same figures from the bank builder's attempt log, if it holds `n` seeds with a layout."""
+def build_admission(task: str, distract: bool) -> dict:
+    """The bank's admission rate over the seeds with a layout in its attempts log (NaN without a log)."""
     from roboreel.banks.bank import DATA_DIR, bank_key
     from roboreel.banks.build import attempts_path
 
     path = attempts_path(DATA_DIR, bank_key(task, distract))
     if not path.exists():
-        return None
-    log = pd.read_csv(path).drop_duplicates("seed", keep="last").sort_values("seed")  # a killed build redoes a seed
-    laid = log[log.outcome != "no_layout"].head(n)
-    if len(laid) < n:
-        return None
-    no_layout = int((log.outcome == "no_layout").sum() * len(laid) / max(1, (log.outcome != "no_layout").sum()))
-    rows = pd.DataFrame(dict(success=laid.outcome == "admitted", steps=laid.steps, solve_s=laid.solve_s))
-    return _fresh_stats(rows, no_layout, "bank build log, seeds 1,000,000+")
+        return dict(build_admitted_pct=float("nan"), build_attempts=0)
+    log = pd.read_csv(path).drop_duplicates("seed", keep="last")  # a killed build redoes a seed
+    laid = log[log.outcome != "no_layout"]
+    return dict(build_admitted_pct=100.0 * float((laid.outcome == "admitted").mean()), build_attempts=len(laid))
 
 
 def _fresh_stats(rows: pd.DataFrame, no_layout: int, source: str) -> dict:
@@ -182,9 +177,7 @@ def report_row(cell: tuple[str, bool], args: dict) -> dict:
     task, distract = cell
     row = dict(task=task, distract=distract, paper_steps=OmegaConf.load(REPO / f"conf/task/{task}.yaml").paper_oracle_steps)
     crit = args["criterion"]
-    use_log = crit == "paper" and task not in args["run_fresh"]  # the builder admits by the paper's criterion
-    logged = fresh_from_build_log(task, distract, args["seeds"]) if use_log else None
-    row |= logged or fresh_seeds(task, distract, args["seeds"], crit)
+    row |= fresh_seeds(task, distract, args["seeds"], crit) | build_admission(task, distract)
     row |= (bank_from_records(task, distract, args["bank"], args["results"], crit)
             or bank_replay(task, distract, args["bank"], criterion=crit))
     if args["spread"]:  # the entries beyond the protocol's 60, grown later, replayed by today's oracle
@@ -204,9 +197,6 @@ def main() -> None:
     ap.add_argument("--determinism", type=int, default=0)
     ap.add_argument("--tasks", nargs="*", default=TASKS.names())
     ap.add_argument("--out", type=Path, default=REPO / "results/oracle")
-    ap.add_argument("--run-fresh", nargs="*", default=[],
-                    help="tasks whose fresh seeds are run here even if a build log exists "
-                         "(their success predicate changed after the bank was built)")
     ap.add_argument("--results", type=Path, default=REPO / "results", help="where the ND / WD records are")
     ap.add_argument("--spread", type=int, default=0,
                     help="also replay this many entries spread over entries 60 .. the bank's last")
@@ -234,7 +224,7 @@ def write_report(frame: pd.DataFrame, out: Path, name: str = "report") -> str:
     """Judge every row against the targets, write `name`.{csv,md}, return the table as text."""
     frame = frame.drop(columns="meets_target", errors="ignore").sort_values(["task", "distract"])
     frame = frame.reset_index(drop=True)
-    for col in ("fresh_n", "bank_n", "spread_n"):
+    for col in ("fresh_n", "bank_n", "spread_n", "build_attempts"):
         if col in frame:
             frame[col] = frame[col].astype("Int64")
     # The issue's targets: >= 90% on fresh seeds, 100% when replaying its own bank entries.

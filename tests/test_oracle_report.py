@@ -1,4 +1,4 @@
-"""The oracle report's figures, computed from a bank build log and suite records."""
+"""The oracle report's figures from a bank's attempts log and suite records."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def report():
     return module
 
 
-def test_fresh_seed_figures_come_from_the_attempt_log(report, tmp_path, monkeypatch):
+def test_build_admission_rate_comes_from_the_attempt_log(report, tmp_path, monkeypatch):
     import roboreel.banks.bank as bank_mod
 
     rows = [(1_000_000, "admitted", 100, 2.0), (1_000_001, "no_layout", 0, 0.0), (1_000_002, "unsolved", 400, 6.0),
@@ -30,11 +30,9 @@ def test_fresh_seed_figures_come_from_the_attempt_log(report, tmp_path, monkeypa
     pd.DataFrame(rows, columns=["seed", "outcome", "steps", "solve_s"]).assign(reason="").to_csv(
         tmp_path / "pick_cube-clean.attempts.csv", index=False)
     monkeypatch.setattr(bank_mod, "DATA_DIR", tmp_path)
-    got = report.fresh_from_build_log("pick_cube", False, 3)
-    assert got["fresh_n"] == 3 and got["fresh_success"] == pytest.approx(200 / 3)
-    assert got["steps_mean"] == 110 and got["solve_s"] == pytest.approx(11 / 3)
-    assert got["no_layout_pct"] == 25.0
-    assert report.fresh_from_build_log("pick_cube", False, 4) is None  # too few seeds: the script runs them
+    got = report.build_admission("pick_cube", False)
+    assert got == dict(build_admitted_pct=pytest.approx(200 / 3), build_attempts=3)
+    assert report.build_admission("push_cube", False)["build_attempts"] == 0  # no log
 
 
 def test_bank_replay_counts_only_records_on_the_current_bank(report, tmp_path):

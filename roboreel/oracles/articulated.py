@@ -60,7 +60,8 @@ def fingertips_lead(q: np.ndarray, push: np.ndarray, degrees: float) -> np.ndarr
 
     Pointing straight down, the hand's body and wrist camera sit above and 5-6 cm ahead of
     the fingertips, so they meet a vertical face before the fingers do; tilted forward the
-    fingertips lead (measured at 45 degrees: the camera ends 2-3 cm behind them).
+    fingertips lead (measured on the drawer push: 30 degrees still stopped 1.5-2.7 cm short
+    of the stop on entries 0-2, 40-50 degrees reached it on entries 0-19).
     """
     axis = np.cross([0.0, 0.0, 1.0], push)
     for sign in (1.0, -1.0):

@@ -120,7 +120,11 @@ def bank_from_records(task: str, distract: bool, m: int, results: Path, criterio
         bank = EvaluationBank(task, distract)
     except BankError:
         return None
-    suite = ("WD" if distract else "ND") + ("-strict" if criterion == "strict" else "")
+    from omegaconf import OmegaConf
+
+    from roboreel.protocol.identity import label_suffix
+
+    suite = ("WD" if distract else "ND") + label_suffix(OmegaConf.create({"task": {"criterion": criterion}}))
     from roboreel.protocol.records import read_run_file
 
     recs = [r for f in sorted((results / suite / "oracle" / task).glob("run*.jsonl")) for r in read_run_file(f)]

@@ -232,7 +232,7 @@ def relog_bank(task: str, distract: bool, data_dir: Path | None = None, log=prin
     path = attempts_path(data_dir, key)
     old = pd.read_csv(path, dtype={"reason": str}, keep_default_na=False) if path.exists() else None
     stop = int(old.seed.min()) if old is not None and len(old) else bank.entry(len(bank) - 1).seed + 1
-    in_bank = {bank.entry(i).seed: bank.entry(i) for i in range(len(bank)) if bank.entry(i).seed < stop}
+    in_bank = {e.seed: e for e in map(bank.entry, range(len(bank))) if e.seed < stop}
     env, solver = make_env(task, distract=distract), SOLVERS.get(task)
     source = f"relog {_dt.date.today().isoformat()} (solver revision {solver_revision(task)})"
     rows, disagree, newly, t0 = [], [], [], time.time()

@@ -62,5 +62,5 @@ class OraclePolicy(SimplePolicy):
 
     def provenance(self) -> dict:
         # Task-agnostic (it is asked before any episode): the solvers past their first revision.
-        revised = {task: solver_revision(task) for task in SOLVERS.names() if solver_revision(task) != 1}
-        return {"solver_revisions": ",".join(f"{t}={r}" for t, r in sorted(revised.items()))}
+        revisions = {task: solver_revision(task) for task in sorted(SOLVERS.names())}
+        return {"solver_revisions": ",".join(f"{t}={r}" for t, r in revisions.items() if r != 1)}

@@ -219,6 +219,30 @@ def test_relative_bins_decode_to_the_absolute_action(tiny_vid2robot):
     assert torch.all(half_bin[:7] < absolute[:7])  # finer than absolute bins on every arm joint
 
 
+def test_proprio_keys_hide_the_rest_of_the_proprio_from_the_network(tiny_vid2robot):
+    """`net.proprio_keys`: the logits do not move when a part left out (the previous action, the
+    velocities) changes, and do move when a part kept (the joints) does; a wrong name is refused."""
+    from baselines.vid2robot.learner import build_net
+    from roboreel.tasks.proprio import PROPRIO_LAYOUT
+
+    _, _, trainer = tiny_vid2robot
+    net = build_net(dict(trainer.learner.net, proprio_keys=["qpos", "tcp_pos", "tcp_quat"]), ("front", "hand"),
+                    ["pick_cube"], trainer.data.stats).eval()
+    latents = torch.randn(2, 4, net.to_model.out_features)
+    proprio = torch.randn(2, 36)
+    with torch.no_grad():
+        base = net.action_logits(latents, latents, proprio)
+        for hidden in ("qvel", "prev_action", "tcp_lin_vel"):
+            moved = proprio.clone()
+            moved[:, PROPRIO_LAYOUT[hidden]] += 5.0
+            assert torch.equal(net.action_logits(latents, latents, moved), base), hidden
+        moved = proprio.clone()
+        moved[:, PROPRIO_LAYOUT["qpos"]] += 5.0
+        assert not torch.allclose(net.action_logits(latents, latents, moved), base)
+    with pytest.raises(ValueError, match="unknown \\['joints'\\].*qpos"):
+        build_net(dict(trainer.learner.net, proprio_keys=["joints"]), ("front",), ["pick_cube"], trainer.data.stats)
+
+
 def test_expectation_decoding_averages_the_arm_bins_and_keeps_the_gripper_command(tiny_vid2robot):
     """`policy.model.decoding=expectation`: the arm joints at the softmax mean of their bins
     (so a hold-or-move tie moves a little), the gripper at its argmax."""

@@ -122,6 +122,27 @@ def transformer(dim: int, layers: int, heads: int, decoder: bool = False) -> nn.
     return stack(layer, layers, norm=nn.LayerNorm(dim), **({} if decoder else {"enable_nested_tensor": False}))
 
 
+def proprio_mask(keys: list[str] | None, dim: int, use_proprio: bool = True) -> torch.Tensor:
+    """(dim,) ones on the parts of the proprio vector named in `keys` (`PROPRIO_LAYOUT`'s names;
+    None: all of it), zeros elsewhere and everywhere when `use_proprio` is off.
+
+    Why a policy would leave parts out: the previous action and the velocities tell a cloned
+    policy what it just did, and "do it again" fits most training steps (Wen et al. 2020,
+    "Fighting copycat agents"), so it is never learnt when to change course (to descend, to close).
+    """
+    from roboreel.tasks.proprio import PROPRIO_LAYOUT
+
+    if not use_proprio or keys is None:
+        return torch.full((dim,), float(use_proprio))
+    unknown = sorted(set(keys) - set(PROPRIO_LAYOUT))
+    if unknown:
+        raise ValueError(f"net.proprio_keys: unknown {unknown}; the proprio's parts are {list(PROPRIO_LAYOUT)}")
+    mask = torch.zeros(dim)
+    for key in keys:
+        mask[PROPRIO_LAYOUT[key]] = 1.0
+    return mask
+
+
 class Vid2RobotNet(nn.Module):
     """See the module docstring. Sizes are the constructor's arguments (`conf/policy/vid2robot*.yaml`)."""
 
@@ -130,10 +151,11 @@ class Vid2RobotNet(nn.Module):
                  resampler_dim_head: int, model_dim: int, encoder_layers: int, decoder_layers: int, heads: int,
                  prompt_frames: int, state_frames: int, num_cameras: int, chunk: int, bins: int,
                  num_tasks: int, embed_dim: int = 128, action_dim: int = 8, proprio_dim: int = 36,
-                 use_proprio: bool = True, relative: bool = False, grad_checkpointing: bool = False,
-                 stem: list | None = None):
+                 use_proprio: bool = True, proprio_keys: list[str] | None = None, relative: bool = False,
+                 grad_checkpointing: bool = False, stem: list | None = None):
         super().__init__()
         self.relative = relative
+        self.register_buffer("proprio_mask", proprio_mask(proprio_keys, proprio_dim, use_proprio), persistent=False)
         self.prompt_frames, self.state_frames, self.num_cameras = prompt_frames, state_frames, num_cameras
         self.chunk, self.bins, self.action_dim, self.use_proprio = chunk, bins, action_dim, use_proprio
         self.vit = ViTTokens(image_size, patch_size, vit_layers, vit_heads, vit_width, vit_mlp, grad_checkpointing, stem)
@@ -176,8 +198,9 @@ class Vid2RobotNet(nn.Module):
 
     def action_logits(self, prompt_latents: torch.Tensor, state_latents: torch.Tensor,
                       proprio: torch.Tensor) -> torch.Tensor:
-        """-> (B, C, action_dim, bins). `proprio` is normalised; zeroed when `use_proprio` is off."""
-        p = self.proprio(proprio if self.use_proprio else torch.zeros_like(proprio))[:, None]
+        """-> (B, C, action_dim, bins). `proprio` is normalised; the parts not in `proprio_keys`
+        (all of it when `use_proprio` is off) are zeroed, so the token cannot read them."""
+        p = self.proprio(proprio * self.proprio_mask)[:, None]
         seq = torch.cat([prompt_latents + self.segment[0], state_latents + self.segment[1], p + self.segment[2]], 1)
         memory = self.encoder(seq)
         out = self.decoder(self.queries.expand(len(seq), -1, -1), memory)

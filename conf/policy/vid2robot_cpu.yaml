@@ -37,6 +37,10 @@ net:
   # range are coarse next to a step's motion. Binning action - current joints instead
   # spends them on the motion itself; the executed action is still absolute pd_joint_pos.
   relative: true
+  # The proprio token reads the joints and the hand's pose only: the previous action and the
+  # velocities let a cloned policy "do what it just did", which fits nearly every training step
+  # and never teaches when to change course (Wen et al. 2020). ACT reads the joints only.
+  proprio_keys: [qpos, tcp_pos, tcp_quat]
   grad_checkpointing: false
 learner:
   warmup_steps: 500

@@ -18,7 +18,7 @@ if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories, 80
 fi
 
 if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 trajectories (18k steps, ~55 min here)
-  $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA
+  $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA train.overwrite=${OVERWRITE:-false}
 fi
 if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, strict: the policy, blank cameras, random
   $PY run.py -m suite=ND task=pick_cube policy=vid2robot_cpu,vid2robot_cpu_blind,random task.criterion=strict \

@@ -98,6 +98,28 @@ def test_sigkilled_training_resumes_to_the_same_losses(tiny_learned, tmp_path):
         assert resumed[step] == pytest.approx(reference[step], abs=1e-6), step
 
 
+def test_overwrite_moves_the_old_run_aside_with_its_curves(tiny_vid2robot, compose_train, tmp_path):
+    """Another config in the same folder is refused; with train.overwrite=true the old weights,
+    metrics and loss plot are moved aside together, so the new run's curves are its own."""
+    from roboreel.training.loop import Trainer
+
+    root, ckpts, trainer = tiny_vid2robot
+    shutil.copytree(trainer.out, tmp_path / "vid2robot_tiny/ND")
+    same = Trainer(compose_train(*train_overrides(root, tmp_path, "train.checkpoint_every=10")))
+    same.resume()
+    assert same.step == trainer.step  # the same config takes the run up
+    args = (*train_overrides(root, tmp_path, "train.checkpoint_every=10"), "policy.learner.lr=1e-3")
+    with pytest.raises(ValueError, match="train.overwrite=true"):
+        Trainer(compose_train(*args)).resume()
+    fresh = Trainer(compose_train(*args, "train.overwrite=true"))
+    fresh.resume()
+    assert fresh.step == 0
+    out = tmp_path / "vid2robot_tiny/ND"
+    assert not (out / "last.pt").exists() and not (out / "metrics.jsonl").exists()
+    stamps = {p.name.split(".")[-2] for p in out.glob("*.bak")}
+    assert len(stamps) == 1 and {p.name.split(".")[0] for p in out.glob("*.bak")} >= {"last", "metrics"}
+
+
 def test_a_torn_or_missing_checkpoint_is_never_loaded(tiny_vid2robot, tmp_path):
     from baselines.vid2robot.policy import Vid2RobotPolicy
     from roboreel.training.checkpoint import load

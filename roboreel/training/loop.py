@@ -33,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from roboreel.training.checkpoint import LAST, load, rng_state, save_atomic, set_rng_state
 from roboreel.training.data import TrainingSet
-from roboreel.training.loggers import plot_loss
+from roboreel.training.loggers import METRICS, plot_loss
 
 log = logging.getLogger("roboreel.train")
 # Keys that may change between a run and its resumption without changing what is trained.
@@ -91,7 +91,13 @@ def comparable(config: dict) -> dict:
     from roboreel.protocol.identity import without_endpoints
 
     train = {k: v for k, v in config["train"].items() if k not in RESUMABLE_KEYS}
-    return dict(policy=without_endpoints(config["policy"]), train=train, suite=config["suite"]["train_condition"])
+    # policy.checkpoint (and policy.model.checkpoint, its copy) is where evaluation finds this
+    # run, train.out_dir's twin: a run folder moved to another checkpoints_dir is the same run.
+    policy = without_endpoints(config["policy"])
+    policy = {k: v for k, v in policy.items() if k != "checkpoint"}
+    if isinstance(policy.get("model"), dict):
+        policy["model"] = {k: v for k, v in policy["model"].items() if k != "checkpoint"}
+    return dict(policy=policy, train=train, suite=config["suite"]["train_condition"])
 
 
 class Trainer:
@@ -144,7 +150,13 @@ class Trainer:
             if not self.cfg.train.overwrite:
                 raise ValueError(f"{path} was trained with another config or training set; use another "
                                  "train.out_dir=..., or train.overwrite=true to move it aside")
-            shutil.move(str(path), str(path.with_suffix(f".{int(time.time())}.bak")))
+            stamp = int(time.time())
+            # The old run's curves go with its weights: metrics.jsonl is appended to, so left in
+            # place it would show the old run's losses beside the new one's.
+            for old in (path, self.out / METRICS, self.out / "loss.png"):
+                if old.is_file():
+                    shutil.move(str(old), str(old.with_suffix(f".{stamp}.bak")))
+            log.warning("train.overwrite: %s trained with another config, moved aside (*.%d.bak)", path, stamp)
             return
         self.model.load_state_dict(ckpt["model"])
         self.opt.load_state_dict(ckpt["optimizer"])

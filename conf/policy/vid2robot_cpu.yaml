@@ -40,6 +40,8 @@ net:
   # The proprio token reads the joints and the hand's pose only: the previous action and the
   # velocities let a cloned policy "do what it just did", which fits nearly every training step
   # and never teaches when to change course (Wen et al. 2020). ACT reads the joints only.
+  # Measured (attempt 8, results/learning_check): 10 of its own training starts 0 -> 8 / 10,
+  # bank entries 1 / 60 -> 5 / 60 strict (random 0 / 60).
   proprio_keys: [qpos, tcp_pos, tcp_quat]
   grad_checkpointing: false
 learner:

@@ -13,7 +13,7 @@ tests), and written to results/bench/runner.txt with --out:
    collector freeze the runner applies, as a share of a bare rollout; and whether
    restoring without the rebuild would replay exactly (it does not on every task).
 
-    python scripts/bench_runner.py [--rollouts 20] [--steps 280] [--out results/bench/runner.txt]
+    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -126,34 +126,58 @@ def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
 
 
 def section_overhead(args) -> tuple[list, list]:
-    from roboreel.protocol.worker import build, build_env, freeze_gc_once
+    from roboreel.protocol.worker import build, build_env, freeze_gc
 
     cfg = compose(*FAST, "policy=random", f"task.max_episode_steps={args.steps}")
-    env, bank = build_env(cfg, ()), build(cfg.bank, task="pick_cube", distract=False)
-    bare_loop(env, bank, 2)  # warm-up
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    env = build_env(cfg, ())
+    bare_loop(env, bank, 1)  # warm-up
     unfrozen = restore_ms(env, bank)
-    freeze_gc_once()
+    env.close()
+    del env
+    freeze_gc()
+    env = build_env(cfg, ())
     frozen = restore_ms(env, bank)
-    runner_t, bare_t = [], []
-    for k in range(args.repeats):
-        # Alternate which loop goes first: this machine's speed drifts by 10-20 % over minutes.
+    env.close()
+    del env
+
+    def bare(n: int) -> tuple[float, int]:
+        # Built as the runner builds its env (after the same freeze) and closed after: an env built
+        # before the freeze has its scene out of every collection's walk, an advantage the
+        # runner's env never has (it made the bare loop look 5 % faster, which is no overhead).
+        freeze_gc()
+        env = build_env(cfg, ())
+        try:
+            return bare_loop(env, bank, n)
+        finally:
+            env.close()
+
+    # This VM's speed drifts by 10-20 % within minutes (measured: the same 20 bare rollouts 13.2-17.3 s),
+    # so best-of-N over long runs measures the drift. Short blocks instead, the two loops back to back
+    # in alternating order, and the median of the per-pair ratios with its quartiles.
+    ratios, runner_t, bare_t = [], [], []
+    block = max(1, args.rollouts // args.repeats)
+    for k in range(args.repeats * 2):
         if k % 2:
-            t_bare, n_bare = bare_loop(env, bank, args.rollouts)
+            t_bare, n_bare = bare(block)
         with tempfile.TemporaryDirectory() as tmp:
-            t_run, recs, build_s = runner_loop(cfg, args.rollouts, tmp)
+            t_run, recs, build_s = runner_loop(cfg, block, tmp)
         if not k % 2:
-            t_bare, n_bare = bare_loop(env, bank, args.rollouts)
+            t_bare, n_bare = bare(block)
         assert sum(r.steps for r in recs) == n_bare  # same episodes, same lengths
         runner_t.append(t_run)
         bare_t.append(t_bare)
-    env.close()
-    t_run, t_bare = min(runner_t), min(bare_t)
-    per = t_bare / args.rollouts
-    one = [f"1. pick_cube, state-only random policy, {args.rollouts} rollouts x {n_bare // args.rollouts} steps "
-           f"(best of {args.repeats}; the runner's env and policy build, {build_s:.1f} s once a run, apart)",
+        ratios.append(t_run / t_bare)
+    q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+    t_run, t_bare = sum(runner_t), sum(bare_t)
+    per = t_bare / (block * len(bare_t))
+    one = [f"1. pick_cube, state-only random policy: {len(ratios)} pairs of {block}-rollout blocks x "
+           f"{n_bare // block} steps, back to back, alternating which goes first (the runner's env and "
+           f"policy build, {build_s:.1f} s once a run, apart)",
            f"{'':34s}{'runner':>10s}{'bare loop':>12s}{'ratio':>8s}",
-           f"{'wall time (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}   (target <= 1.02)",
-           f"{'env steps / s':34s}{n_bare / t_run:10.1f}{n_bare / t_bare:12.1f}"]
+           f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
+           f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
+           f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':34s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is':34s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
@@ -192,7 +216,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=280)
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
-    ap.add_argument("--repeats", type=int, default=4)
+    ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
     ap.add_argument("--sections", default="overhead,workers,rebuild", help="comma list of overhead, workers, rebuild")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()

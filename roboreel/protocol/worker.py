@@ -60,21 +60,20 @@ def stack_versions() -> dict:
     return out
 
 
-_GC = {"frozen": False}
-
-
-def freeze_gc_once() -> None:
-    """Move every object alive now (imports, the config) out of the collector's reach, once a process.
+def freeze_gc() -> None:
+    """Collect, then move every object alive now (imports, the config, the policy) out of the
+    collector's reach. Called before each env is built, so no scene of a live env is frozen.
 
     ManiSkill's reconfigure, which every exact restore runs, ends with a full
     `gc.collect()`. With torch, sapien and mani_skill loaded that walks about 300,000
     objects: measured 170 of a restore's 280 ms on pick_cube. After the freeze it walks
-    only what was made since (the scenes), which it still collects. Done before the
-    first env is built, so no scene is ever frozen.
+    only what was made since (the scenes), which it still collects. Once a process was not
+    enough: a job's imports after the first freeze (the policy's module, the env's) stayed
+    in every walk, about 50,000 objects, 20 ms a restore (scripts/bench_runner.py). The
+    collect first frees the scenes of a job that ended, so they are not frozen.
     """
-    if not _GC["frozen"]:
-        gc.freeze()
-        _GC["frozen"] = True
+    gc.collect()
+    gc.freeze()
 
 
 def build_env(cfg: DictConfig, cameras, **overrides):
@@ -112,7 +111,7 @@ class RolloutWorker:
         self.policy = as_batched(build(cfg.policy.model))
         self._demos: dict = {}
         self.watch = cfg.suite.demo_condition is not None and self.policy.uses_demo
-        freeze_gc_once()
+        freeze_gc()
         if envs is None:
             from roboreel.protocol.simenvs import CPUEnvs
 

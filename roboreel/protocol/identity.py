@@ -43,7 +43,8 @@ def without_endpoints(tree):
     return tree
 
 
-def _drop(tree: dict, dotted: str) -> None:
+def drop_dotted(tree: dict, dotted: str) -> None:
+    """Remove the entry at `dotted` ("policy.model.checkpoint") from plain nested dicts, if present."""
     *parents, leaf = dotted.split(".")
     for key in parents:
         tree = tree.get(key) if isinstance(tree, dict) else None
@@ -64,7 +65,7 @@ def config_hash(cfg: DictConfig) -> str:
     c.pop("hydra", None)
     executor = (c.get("eval") or {}).get("executor", "serial")
     for dotted in HASH_EXCLUDED:
-        _drop(c, dotted)
+        drop_dotted(c, dotted)
     if "policy" in c:
         c["policy"] = without_endpoints(c["policy"])
     if isinstance(c.get("task"), dict) and "id" in c["task"]:

@@ -88,16 +88,15 @@ def tasks_of(cfg: DictConfig) -> list[str]:
 
 def comparable(config: dict) -> dict:
     """The part of a resolved config that must match for a run to resume another."""
-    from roboreel.protocol.identity import without_endpoints
+    from roboreel.protocol.identity import drop_dotted, without_endpoints
 
     train = {k: v for k, v in config["train"].items() if k not in RESUMABLE_KEYS}
+    out = dict(policy=without_endpoints(config["policy"]), train=train, suite=config["suite"]["train_condition"])
     # policy.checkpoint (and policy.model.checkpoint, its copy) is where evaluation finds this
     # run, train.out_dir's twin: a run folder moved to another checkpoints_dir is the same run.
-    policy = without_endpoints(config["policy"])
-    policy = {k: v for k, v in policy.items() if k != "checkpoint"}
-    if isinstance(policy.get("model"), dict):
-        policy["model"] = {k: v for k, v in policy["model"].items() if k != "checkpoint"}
-    return dict(policy=policy, train=train, suite=config["suite"]["train_condition"])
+    for dotted in ("policy.checkpoint", "policy.model.checkpoint"):
+        drop_dotted(out, dotted)
+    return out
 
 
 class Trainer:

@@ -243,9 +243,10 @@ def test_relative_bins_decode_to_the_absolute_action(tiny_vid2robot):
 
 def test_proprio_keys_hide_the_rest_of_the_proprio_from_the_network(tiny_vid2robot):
     """`net.proprio_keys`: the logits do not move when a part left out (the previous action, the
-    velocities) changes, and do move when a part kept (the joints) does; a wrong name is refused."""
+    velocities; the arm joints when only the fingers are read) changes, and do move when a part kept
+    does; a wrong name is refused."""
     from baselines.vid2robot.learner import build_net
-    from roboreel.tasks.proprio import PROPRIO_LAYOUT
+    from roboreel.tasks.proprio import PROPRIO_LAYOUT, PROPRIO_VIEWS
 
     _, _, trainer = tiny_vid2robot
     net = build_net(dict(trainer.learner.net, proprio_keys=["qpos", "tcp_pos", "tcp_quat"]), ("front", "hand"),
@@ -261,6 +262,15 @@ def test_proprio_keys_hide_the_rest_of_the_proprio_from_the_network(tiny_vid2rob
         moved = proprio.clone()
         moved[:, PROPRIO_LAYOUT["qpos"]] += 5.0
         assert not torch.allclose(net.action_logits(latents, latents, moved), base)
+    fingers = build_net(dict(trainer.learner.net, proprio_keys=["finger_qpos"]), ("front", "hand"),
+                        ["pick_cube"], trainer.data.stats).eval()
+    with torch.no_grad():
+        base = fingers.action_logits(latents, latents, proprio)
+        moved = proprio.clone()
+        moved[:, PROPRIO_VIEWS["arm_qpos"]] += 5.0
+        assert torch.equal(fingers.action_logits(latents, latents, moved), base)
+        moved[:, PROPRIO_VIEWS["finger_qpos"]] += 5.0
+        assert not torch.allclose(fingers.action_logits(latents, latents, moved), base)
     with pytest.raises(ValueError, match="unknown \\['joints'\\].*qpos"):
         build_net(dict(trainer.learner.net, proprio_keys=["joints"]), ("front",), ["pick_cube"], trainer.data.stats)
 

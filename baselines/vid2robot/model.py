@@ -123,23 +123,24 @@ def transformer(dim: int, layers: int, heads: int, decoder: bool = False) -> nn.
 
 
 def proprio_mask(keys: list[str] | None, dim: int, use_proprio: bool = True) -> torch.Tensor:
-    """(dim,) ones on the parts of the proprio vector named in `keys` (`PROPRIO_LAYOUT`'s names;
-    None: all of it), zeros elsewhere and everywhere when `use_proprio` is off.
+    """(dim,) ones on the parts of the proprio vector named in `keys` (`PROPRIO_LAYOUT`'s and
+    `PROPRIO_VIEWS`' names; None: all of it), zeros elsewhere and everywhere when `use_proprio` is off.
 
     Why a policy would leave parts out: the previous action and the velocities tell a cloned
     policy what it just did, and "do it again" fits most training steps (Wen et al. 2020,
     "Fighting copycat agents"), so it is never learnt when to change course (to descend, to close).
     """
-    from roboreel.tasks.proprio import PROPRIO_LAYOUT
+    from roboreel.tasks.proprio import PROPRIO_LAYOUT, PROPRIO_VIEWS
 
     if not use_proprio or keys is None:
         return torch.full((dim,), float(use_proprio))
-    unknown = sorted(set(keys) - set(PROPRIO_LAYOUT))
+    parts = {**PROPRIO_LAYOUT, **PROPRIO_VIEWS}
+    unknown = sorted(set(keys) - set(parts))
     if unknown:
-        raise ValueError(f"net.proprio_keys: unknown {unknown}; the proprio's parts are {list(PROPRIO_LAYOUT)}")
+        raise ValueError(f"net.proprio_keys: unknown {unknown}; the proprio's parts are {list(parts)}")
     mask = torch.zeros(dim)
     for key in keys:
-        mask[PROPRIO_LAYOUT[key]] = 1.0
+        mask[parts[key]] = 1.0
     return mask
 
 
@@ -157,7 +158,7 @@ class Vid2RobotNet(nn.Module):
         self.relative = relative
         self.register_buffer("proprio_mask", proprio_mask(proprio_keys, proprio_dim, use_proprio), persistent=False)
         self.prompt_frames, self.state_frames, self.num_cameras = prompt_frames, state_frames, num_cameras
-        self.chunk, self.bins, self.action_dim, self.use_proprio = chunk, bins, action_dim, use_proprio
+        self.chunk, self.bins, self.action_dim = chunk, bins, action_dim
         self.vit = ViTTokens(image_size, patch_size, vit_layers, vit_heads, vit_width, vit_mlp, grad_checkpointing, stem)
         res = dict(dim=vit_width, layers=resampler_layers, num_latents=num_latents, heads=resampler_heads,
                    dim_head=resampler_dim_head)

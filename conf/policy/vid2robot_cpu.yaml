@@ -41,8 +41,11 @@ net:
   # velocities let a cloned policy "do what it just did", which fits nearly every training step
   # and never teaches when to change course (Wen et al. 2020). ACT reads the joints only.
   # Measured (attempt 8, results/learning_check): 10 of its own training starts 0 -> 8 / 10,
-  # bank entries 1 / 60 -> 5 / 60 strict (random 0 / 60).
-  proprio_keys: [qpos, tcp_pos, tcp_quat]
+  # bank entries 1 / 60 -> 5 / 60 strict (random 0 / 60) with [qpos, tcp_pos, tcp_quat]. Those
+  # still let it tell its 100 training trajectories apart by the arm's path and redo the nearest
+  # one (it lands beside unseen cubes): the token now reads the fingers' opening only (did the grasp
+  # close), the cameras say where the cube is. The paper's Vid2Robot has no proprio token at all.
+  proprio_keys: [finger_qpos]
   grad_checkpointing: false
 learner:
   warmup_steps: 500

@@ -28,6 +28,12 @@ PROPRIO_LAYOUT: dict[str, slice] = {
     "tcp_quat": slice(29, 33),
     "tcp_lin_vel": slice(33, 36),
 }
+# Finer names for parts of `qpos`, for a policy that reads some of the joints and not others
+# (the fingers' opening says whether a grasp closed; the arm joints trace which trajectory it is).
+PROPRIO_VIEWS: dict[str, slice] = {
+    "arm_qpos": slice(0, 7),
+    "finger_qpos": slice(7, 9),
+}
 
 
 def proprio_state(agent, prev_action: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ net:
   bins: 256
   embed_dim: 512
   use_proprio: true          # a proprio token beside the state latents (the paper's robot has no such token)
-  proprio_keys: null         # the parts of the 36-d proprio the token reads (roboreel.tasks.proprio.PROPRIO_LAYOUT); null: all
+  proprio_keys: null         # the parts of the 36-d proprio the token reads (roboreel.tasks.proprio.PROPRIO_LAYOUT, PROPRIO_VIEWS); null: all
   relative: false            # bins over the data's min-max of the absolute action (the paper); true: of action - current joints
   grad_checkpointing: true
 learner:

@@ -35,5 +35,7 @@ if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories 
   done
 fi
 for d in checkpoints/vid2robot_cpu/ND checkpoints/vid2robot_cpu_overfit10_6k/ND; do  # curves and logs beside the records
-  [[ -f $d/metrics.jsonl ]] && mkdir -p $OUT/$(basename $(dirname $d)) && cp $d/metrics.jsonl $d/loss.png $OUT/$(basename $(dirname $d))/
+  if [[ -f $d/metrics.jsonl ]]; then  # (an `&&` list here would make the script's status 1 when none is there)
+    mkdir -p $OUT/$(basename $(dirname $d)) && cp $d/metrics.jsonl $d/loss.png $OUT/$(basename $(dirname $d))/
+  fi
 done

@@ -26,12 +26,14 @@ if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, stric
 fi
 if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories overfit, redone from their own starts
   $PY -m roboreel.training.startbank "$DATA/robot/pick_cube/ND" $OUT/train_starts_bank n=10
+  OVERFIT=${OVERFIT_OUT:-$OUT/overfit10_6k}   # where its records go (one folder per decoding)
   $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA \
-    train.max_episodes=10 train.steps=${OVERFIT_STEPS:-6000} train.out_dir=checkpoints/vid2robot_cpu_overfit10_6k/ND
+    train.max_episodes=10 train.steps=${OVERFIT_STEPS:-6000} train.out_dir=checkpoints/vid2robot_cpu_overfit10_6k/ND \
+    train.overwrite=${OVERWRITE:-false}
   for decoding in argmax expectation; do  # the preset decodes by expectation; argmax is the paper's
     $PY run.py suite=ND task=pick_cube policy=vid2robot_cpu task.criterion=strict policy.model.decoding=$decoding \
       policy.checkpoint=checkpoints/vid2robot_cpu_overfit10_6k/ND/last.pt bank.data_dir=$OUT/train_starts_bank \
-      eval.rollouts=10 results_dir=$OUT/overfit10_6k_$decoding eval.progress_bar=false "${AT64[@]}"
+      eval.rollouts=10 results_dir=${OVERFIT}_$decoding eval.progress_bar=false "${AT64[@]}"
   done
 fi
 for d in checkpoints/vid2robot_cpu/ND checkpoints/vid2robot_cpu_overfit10_6k/ND; do  # curves and logs beside the records

@@ -45,6 +45,7 @@ net:
   # still let it tell its 100 training trajectories apart by the arm's path and redo the nearest
   # one (it lands beside unseen cubes): the token now reads the fingers' opening only (did the grasp
   # close), the cameras say where the cube is. The paper's Vid2Robot has no proprio token at all.
+  # Measured (attempt 9): bank entries 35.0 +- 8.7 strict (21 / 60; random and blank cameras 0 / 60).
   proprio_keys: [finger_qpos]
   grad_checkpointing: false
 learner:

@@ -54,7 +54,7 @@ learner:
   aux_batch: 8
   prompts_per_task: 4
 train:
-  steps: 15000              # the issue's ~15k: the hour at 4.2 steps/s (2 threads, 64x64 data, a third of the VM's time stolen by its host; attempt 7 ran 5.2)
+  steps: 15000              # the issue's ~15k: 51.5 min at 4.86 steps/s here (attempt 9; 2 threads, 64x64 data, a VM whose host steals up to a third of its time)
   # The oracle stops ~10 steps above the cube and ~12 after closing; trained on those holds, the
   # 100-trajectory runs came to rest above every unseen cube (attempts 3 and 4): drop them
   # (training.data.without_idle: 9,563 of 11,901 steps kept). Without them no run redid more than 1 of

@@ -10,6 +10,9 @@ PY=${PY:-.venv/bin/python}
 OUT=results/learning_check
 DATA=${LEARNING_CHECK_DATA:-$HOME/.cache/roboreel/lc64}
 STEP=${1:-all}
+keep_curves() {  # a training's curves and log beside the records of the step that trained it
+  mkdir -p "$2" && cp "$1/metrics.jsonl" "$1/loss.png" "$2/"
+}
 AT64=(data.root=$DATA env.camera_width=64 env.camera_height=64 demos.synth.width=64 demos.synth.height=64 'demos.synth.cameras=[front]')
 
 if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories, 80 train + 20 eval stand-in videos
@@ -17,8 +20,9 @@ if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories, 80
   $PY -m roboreel.demos synth task=pick_cube condition=ND ids=0-99 cameras=front data.root=$DATA width=64 height=64
 fi
 
-if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 trajectories (18k steps, ~55 min here)
+if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 trajectories (15k steps, 51.5 min here)
   $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA train.overwrite=${OVERWRITE:-false}
+  keep_curves checkpoints/vid2robot_cpu/ND $OUT/vid2robot_cpu
 fi
 if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, strict: the policy, blank cameras, random
   $PY run.py -m suite=ND task=pick_cube policy=vid2robot_cpu,vid2robot_cpu_blind,random task.criterion=strict \
@@ -30,14 +34,10 @@ if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories 
   $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA \
     train.max_episodes=10 train.steps=${OVERFIT_STEPS:-6000} train.out_dir=checkpoints/vid2robot_cpu_overfit10_6k/ND \
     train.overwrite=${OVERWRITE:-false}
+  keep_curves checkpoints/vid2robot_cpu_overfit10_6k/ND ${OVERFIT}_curves
   for decoding in argmax expectation; do  # the preset decodes by expectation; argmax is the paper's
     $PY run.py suite=ND task=pick_cube policy=vid2robot_cpu task.criterion=strict policy.model.decoding=$decoding \
       policy.checkpoint=checkpoints/vid2robot_cpu_overfit10_6k/ND/last.pt bank.data_dir=$OUT/train_starts_bank \
       eval.rollouts=10 results_dir=${OVERFIT}_$decoding eval.progress_bar=false "${AT64[@]}"
   done
 fi
-for d in checkpoints/vid2robot_cpu/ND checkpoints/vid2robot_cpu_overfit10_6k/ND; do  # curves and logs beside the records
-  if [[ -f $d/metrics.jsonl ]]; then  # (an `&&` list here would make the script's status 1 when none is there)
-    mkdir -p $OUT/$(basename $(dirname $d)) && cp $d/metrics.jsonl $d/loss.png $OUT/$(basename $(dirname $d))/
-  fi
-done

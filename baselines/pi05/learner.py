@@ -35,7 +35,7 @@ class Pi05Learner:
         demo: an `inputs.DemoFrames`, or None for the language-conditioned rows.
         cameras: the robot cameras; image_size: their size in the training set.
         lr, warmup_steps, final_lr_ratio, weight_decay: the optimiser and schedule.
-        pretrained: a local folder: PaliGemma's tokenizer and LeRobot's pi0.5 ``model.safetensors``.
+        pretrained: a local folder: PaliGemma's tokenizer and LeRobot's pi0.5 ``model.safetensors`` or openpi's ``params/``.
         cache_features: keep the frozen tower's demo-frame features (`DemoFeatureCache`).
     """
 

@@ -9,8 +9,6 @@ actions (absolute joint targets) min-max normalised to [-1, 1], padded to `max_a
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import torch
 from torch import nn
@@ -18,7 +16,7 @@ from torch import nn
 from baselines.pi05.model import Pi05Size, build_flow
 from baselines.pi05.state_prompt import state_prompt
 from baselines.pi05.tokenizer import load_tokenizer, tokenize
-from baselines.pi05.weights import load_pretrained
+from baselines.pi05.weights import has_weights, load_pretrained
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
 
 STATE = PROPRIO_LAYOUT["qpos"]
@@ -43,8 +41,9 @@ class Pi05Net(nn.Module):
         grid, pos_dim: the demo tokens' pooled grid and position-embedding size.
         max_tokens: the prompt's token budget (the state makes it long).
         cameras: the robot cameras, in image order.
-        pretrained: a local folder: its tokenizer, and its ``model.safetensors`` (LeRobot's pi0.5
-            layout, `weights.py`) unless `load_weights` is False (a checkpoint follows).
+        pretrained: a local folder: its tokenizer, and its weights unless `load_weights` is False (a
+            checkpoint follows): ``model.safetensors`` (LeRobot's pi0.5 layout, `weights.py`) or
+            openpi's orbax ``params/`` (`openpi_weights.py`).
     """
 
     def __init__(self, size: dict, tokenizer_json: str | None, stats: dict, chunk: int = 50,
@@ -62,7 +61,7 @@ class Pi05Net(nn.Module):
                             ("state_lo", stats["proprio_min"][STATE]), ("state_hi", stats["proprio_max"][STATE])):
             self.register_buffer(name, torch.as_tensor(np.asarray(value, np.float32)))
         self.weights_note = "random init (no pi05_base weights given)"
-        if pretrained and load_weights and (Path(pretrained).expanduser() / "model.safetensors").is_file():
+        if pretrained and load_weights and has_weights(pretrained):
             self.weights_note = load_pretrained(self, pretrained)
 
     @property

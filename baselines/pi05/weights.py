@@ -12,8 +12,8 @@ dropped (pi0.5 never uses it). What the checkpoint cannot hold, the video rows' 
 encoder, keeps its fresh initialisation, and the note says so. Anything else missing, left
 over or of another shape is a `WeightsError` listing the first few.
 
-openpi's JAX checkpoint (orbax) is not read here: convert it with openpi's own conversion to
-the PyTorch layout first (its stack needs numpy 2 and JAX beside it).
+An openpi checkpoint folder (orbax ``params/``, e.g. ``pi05_base`` from openpi's assets) is
+rewritten into this layout first (`openpi_weights`: reading it needs the ``openpi-jax`` extra).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import torch
 
 MANIFESTS = Path(__file__).parent / "manifests"
@@ -77,15 +78,32 @@ def check(checkpoint: dict[str, list[int]], model: dict[str, list[int]]) -> dict
     return mapping
 
 
-def load_pretrained(net: torch.nn.Module, folder: str | Path) -> str:
-    """Load ``folder/model.safetensors`` (LeRobot's pi0.5 layout) into `net`; returns the weights note."""
-    from safetensors.torch import load_file
+def has_weights(folder: str | Path) -> bool:
+    """Whether `folder` holds a pi0.5 checkpoint either loader reads (else it may hold a tokenizer only)."""
+    from baselines.pi05.openpi_weights import params_dir
 
-    path = Path(folder).expanduser() / "model.safetensors"
-    if not path.is_file():
-        raise WeightsError(f"no {path}; policy.pretrained names a folder holding LeRobot's pi0.5 checkpoint "
-                           "(model.safetensors, e.g. lerobot/pi05_base downloaded elsewhere)")
-    tensors = load_file(str(path))
+    return (Path(folder).expanduser() / "model.safetensors").is_file() or params_dir(folder) is not None
+
+
+def load_pretrained(net: torch.nn.Module, folder: str | Path) -> str:
+    """Load LeRobot's pi0.5 (``folder/model.safetensors``) or openpi's (``folder/params``, orbax)
+    into `net`; returns the weights note."""
+    from baselines.pi05 import openpi_weights
+
+    folder = Path(folder).expanduser()
+    path = folder / "model.safetensors"
+    if path.is_file():
+        from safetensors.torch import load_file
+
+        tensors = load_file(str(path))
+    elif openpi_weights.params_dir(folder) is not None:
+        path = openpi_weights.params_dir(folder)
+        tensors = {k: torch.from_numpy(np.ascontiguousarray(v))
+                   for k, v in openpi_weights.to_lerobot(openpi_weights.read_orbax(folder)).items()}
+    else:
+        raise WeightsError(f"no {path} and no openpi params/ folder in {folder}; policy.pretrained names a folder "
+                           "holding LeRobot's pi0.5 checkpoint (model.safetensors, e.g. lerobot/pi05_base) or "
+                           "openpi's (params/, e.g. openpi-assets/checkpoints/pi05_base), downloaded elsewhere")
     ours = {k: v for k, v in net.state_dict().items() if k.startswith("flow.")}
     mapping = check({k: list(v.shape) for k, v in tensors.items()}, {k: list(v.shape) for k, v in ours.items()})
     state = {v: tensors[k].to(ours[v].dtype) for k, v in mapping.items()}

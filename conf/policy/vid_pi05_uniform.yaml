@@ -14,7 +14,8 @@ tasks: null
 preset: null                 # the paper's size: PaliGemma 2B + So400m/14 + the 300M expert
 backend: torch
 checkpoint: ${checkpoints_dir}/${policy.name}/${suite.train_condition}${roboreel.seed_dir:${oc.select:train_seed,0}}/last.pt
-pretrained: null             # a local folder: PaliGemma's tokenizer + LeRobot's pi05_base model.safetensors (null: random init)
+pretrained: null             # a local folder (null: random init): PaliGemma's tokenizer + LeRobot's pi05_base
+                             # model.safetensors, or openpi's pi05_base params/ (orbax; the openpi-jax extra reads it)
 allow_visual_mismatch: false
 cameras: [front, hand]
 net:

@@ -176,3 +176,41 @@ def test_pretrained_lerobot_layout_loads_into_a_fresh_model(trained, tmp_path):
     noise = torch.randn(2, 8, 8, generator=torch.Generator().manual_seed(1))
     out = [net.act(batch["images"], batch["proprio"], batch["prompts"], None, noise.clone()) for net in (source, fresh)]
     assert np.array_equal(*out)
+
+
+def test_grad_checkpointing_recomputes_the_mlps_to_equal_gradients():
+    """`net.grad_checkpointing` (the VLM row's recipe): the same loss and gradients, fewer bytes kept
+    for the backward pass, and the parameter names (so checkpoints and pretrained weights) unchanged."""
+    from baselines.pi05.model import Pi05Size, build_flow
+
+    gemma = dict(width=64, layers=2, heads=4, kv_heads=1, head_dim=16, mlp=256, vocab=64)
+    size = Pi05Size(text=gemma, vision=dict(width=32, layers=1, heads=2, mlp=64, patch=14, image=56),
+                    expert=dict(width=32, mlp=128))
+    g = torch.Generator().manual_seed(0)
+    images = [torch.rand(2, 3, 56, 56, generator=g) * 2 - 1]
+    tokens, mask = torch.randint(0, 64, (2, 6), generator=g), torch.ones(2, 6, dtype=torch.bool)
+    actions, noise = torch.randn(2, 4, 8, generator=g), torch.randn(2, 4, 8, generator=g)
+    runs = []
+    for recompute in (False, True):
+        torch.manual_seed(0)
+        flow = build_flow(size, vocab=64, chunk=4, action_dim=8, num_steps=2, video=False,
+                          grad_checkpointing=recompute).train()
+        kept = []
+
+        def pack(t, kept=kept):
+            kept.append(t.numel() * t.element_size())
+            return t
+
+        with torch.autograd.graph.saved_tensors_hooks(pack, lambda t: t):
+            loss = flow.forward(images, [torch.ones(2, dtype=torch.bool)], tokens, mask, None, actions, noise.clone(),
+                                torch.tensor([0.3, 0.7])).mean()
+        loss.backward()
+        grads = {n: p.grad.float().clone() for n, p in flow.named_parameters() if p.grad is not None}
+        runs.append((flow, loss.item(), grads, sum(kept)))
+    (plain, loss_a, grads_a, kept_a), (recomputed, loss_b, grads_b, kept_b) = runs
+    print(f"bytes kept for the backward pass: {kept_a:,} plain, {kept_b:,} with the MLPs recomputed")
+    assert type(recomputed.paligemma_with_expert.gemma_expert.model.layers[0].mlp.inner).__name__ == "RecomputedGemmaMLP"
+    assert list(plain.state_dict()) == list(recomputed.state_dict())
+    assert loss_a == loss_b and grads_a.keys() == grads_b.keys() and len(grads_a) > 20
+    assert all(torch.allclose(grads_a[n], grads_b[n], rtol=1e-3, atol=1e-5) for n in grads_a)
+    assert kept_b < 0.8 * kept_a

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import torch
 from torch import nn
+from torch.utils.checkpoint import checkpoint
 
 from baselines.pi05.demo_encoder import DemoEncoder, pool_patches
 from roboreel.collect.lerobot_compat import _from_lerobot
@@ -118,6 +119,36 @@ class Gated(nn.Module):
 
 
 @functools.cache
+def _recomputed(cls: type) -> type:
+    """`cls` whose forward keeps no activations for the backward pass: recomputed there instead."""
+
+    class Recomputed(cls):
+        def forward(self, x):
+            if self.training and torch.is_grad_enabled():
+                return checkpoint(super().forward, x, use_reentrant=False)
+            return super().forward(x)
+
+    Recomputed.__name__ = Recomputed.__qualname__ = f"Recomputed{cls.__name__}"
+    return Recomputed
+
+
+def checkpoint_mlps(flow: nn.Module) -> int:
+    """Gradient checkpointing of every Gemma MLP block (both experts); returns how many.
+
+    LeRobot's pi0 runs its own layer loop (no transformers checkpointing flag reaches it), and the
+    MLP blocks hold most of a layer's activations (gate, up and their product: 3 x mlp wide against
+    the width of the input kept instead). The class is swapped in place, so parameter names, the
+    weights' layouts and deep copies (the EMA) are unchanged.
+    """
+    pwe = flow.paligemma_with_expert
+    layers = [*pwe.paligemma.language_model.layers, *pwe.gemma_expert.model.layers]
+    for layer in layers:
+        mlp = layer.mlp.inner if isinstance(layer.mlp, Gated) else layer.mlp
+        mlp.__class__ = _recomputed(type(mlp))
+    return len(layers)
+
+
+@functools.cache
 def flow_matching_class():
     """`Pi05FlowMatching`, defined once, on first use (LeRobot's pi0 imports transformers)."""
     (base,) = _from_lerobot(PI0, ("PI0FlowMatching",), "pi0.5 (policy.backend=torch)")
@@ -197,7 +228,8 @@ def flow_matching_class():
 
 
 def build_flow(size: Pi05Size, vocab: int, chunk: int, action_dim: int, num_steps: int, video: bool,
-               grid: int = 4, pos_dim: int = 768, train_expert_only: bool = False, freeze_vision_encoder: bool = True):
+               grid: int = 4, pos_dim: int = 768, train_expert_only: bool = False, freeze_vision_encoder: bool = True,
+               grad_checkpointing: bool = False):
     """The whole pi0.5 (video-conditioned when `video`): on the current default device (meta counts)."""
     (pwe_config_cls,) = _from_lerobot(PWE, ("PaliGemmaWithExpertConfig",), "pi0.5 (policy.backend=torch)")
     pwe = pwe_config_cls(freeze_vision_encoder=freeze_vision_encoder, train_expert_only=train_expert_only,
@@ -208,4 +240,7 @@ def build_flow(size: Pi05Size, vocab: int, chunk: int, action_dim: int, num_step
     demo = DemoEncoder(feature_dim=width, pos_dim=pos_dim,
                        width=width, grid=grid, patches=patches) if video else None
     flow = FlowConfig(n_action_steps=chunk, max_action_dim=action_dim, num_steps=num_steps)
-    return flow_matching_class()(flow, pwe, demo)
+    model = flow_matching_class()(flow, pwe, demo)
+    if grad_checkpointing:
+        checkpoint_mlps(model)
+    return model

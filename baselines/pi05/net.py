@@ -41,6 +41,7 @@ class Pi05Net(nn.Module):
         grid, pos_dim: the demo tokens' pooled grid and position-embedding size.
         max_tokens: the prompt's token budget (the state makes it long).
         cameras: the robot cameras, in image order.
+        grad_checkpointing: recompute the Gemma MLP blocks in the backward pass (`model.checkpoint_mlps`).
         pretrained: a local folder: its tokenizer, and its weights unless `load_weights` is False (a
             checkpoint follows): ``model.safetensors`` (LeRobot's pi0.5 layout, `weights.py`) or
             openpi's orbax ``params/`` (`openpi_weights.py`).
@@ -49,12 +50,13 @@ class Pi05Net(nn.Module):
     def __init__(self, size: dict, tokenizer_json: str | None, stats: dict, chunk: int = 50,
                  max_action_dim: int = 32, num_steps: int = 10, video: bool = True, grid: int = 4,
                  pos_dim: int = 768, max_tokens: int = 200, cameras=("front", "hand"),
-                 train_expert_only: bool = False, pretrained: str | None = None, load_weights: bool = True):
+                 train_expert_only: bool = False, pretrained: str | None = None, load_weights: bool = True,
+                 grad_checkpointing: bool = False):
         super().__init__()
         self.tokenizer = load_tokenizer(tokenizer_json, pretrained)
         self.size = Pi05Size(**size)
         self.flow = build_flow(self.size, len(self.tokenizer), chunk, max_action_dim, num_steps, video, grid,
-                               pos_dim, train_expert_only=train_expert_only)
+                               pos_dim, train_expert_only=train_expert_only, grad_checkpointing=grad_checkpointing)
         self.chunk, self.grid, self.max_tokens, self.cameras = chunk, grid, max_tokens, tuple(cameras)
         self.image = int(self.size.vision["image"])
         for name, value in (("action_lo", stats["action_min"]), ("action_hi", stats["action_max"]),

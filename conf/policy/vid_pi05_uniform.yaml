@@ -30,6 +30,7 @@ net:
   pos_dim: 768
   max_tokens: 200            # the prompt with the discretised state
   train_expert_only: false   # both experts and the demo encoder fine-tuned (the paper)
+  grad_checkpointing: false  # true: the Gemma MLP blocks are recomputed in the backward pass (less memory)
 server:
   uri: ${oc.env:OPENPI_URI,ws://localhost:8000}
   api_key: null

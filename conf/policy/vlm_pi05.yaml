@@ -11,6 +11,9 @@ display_name: VLM + $\pi_{0.5}$~\cite{pi05}
 order: 1
 net:
   train_expert_only: true    # the paper: action expert fine-tuned, VLM frozen
+  grad_checkpointing: true   # the paper ("bfloat16 precision, gradient checkpointing"); LeRobot's pi0
+                             # already runs both experts' layers in bfloat16. Its normalisation statistics
+                             # (the paper: estimated from 5,000 batches) are computed exactly over the training set.
 learner:
   lr: 2.5e-5
   warmup_steps: 0            # cosine to 0.1x over the whole run, no warm-up (the paper)

@@ -37,3 +37,28 @@ def test_a_cube_in_the_air_but_not_held_is_not_lifted():
     info = _lift_to(env, 0.04)
     assert not bool(info["grasped"]) and not bool(info["success"])
     env.close()
+
+
+def test_the_force_first_grasp_check_answers_as_maniskills(monkeypatch):
+    """`robot.ForceFirstGraspCheck` (contact forces first) gives ManiSkill's `Panda.is_grasping`
+    answer on every step of an oracle pick, grasping steps and free ones alike."""
+    from mani_skill.agents.robots.panda.panda import Panda
+
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+
+    env = make_env("pick_cube", criterion="strict")
+    env.reset(seed=5_000_000, options=dict(reconfigure=True))
+    agent, answers = env.unwrapped.agent, []
+    ours = type(agent).is_grasping
+
+    def both(obj, *args, **kwargs):
+        mine, theirs = ours(agent, obj, *args, **kwargs), Panda.is_grasping(agent, obj, *args, **kwargs)
+        answers.append((mine.tolist(), theirs.tolist()))
+        return mine
+
+    monkeypatch.setattr(agent, "is_grasping", both)
+    assert bool(run_solver(env, SOLVERS.get("pick_cube"), PandaPlanner(env.unwrapped))["success"])
+    env.close()
+    assert all(mine == theirs for mine, theirs in answers)
+    grasped = sum(theirs[0] for _, theirs in answers)
+    assert 0 < grasped < len(answers), (grasped, len(answers))

@@ -14,6 +14,7 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import torch
 from mani_skill import PACKAGE_ASSET_DIR
 from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.panda.panda import Panda
@@ -72,8 +73,28 @@ def _copy(elem: ET.Element) -> ET.Element:
     return new
 
 
+class ForceFirstGraspCheck:
+    """ManiSkill's `Panda.is_grasping`, with the contact forces asked first.
+
+    A grasp needs both fingers pushing on the object with `min_force`; on most steps of most
+    rollouts neither does, and ManiSkill still builds both finger links' 4x4 poses and two contact
+    angles in per-env torch ops: on a CPU about half of a pick task's step (pick_cube, a random
+    arm: scripts/bench_envs.py). Where no sub-env has both forces, the answer is already False;
+    anywhere else ManiSkill's own method answers, so every answer is ManiSkill's (tested on
+    grasping and non-grasping steps).
+    """
+
+    def is_grasping(self, object, min_force=0.5, max_angle=85):  # noqa: A002  (ManiSkill's signature)
+        left = self.scene.get_pairwise_contact_forces(self.finger1_link, object)
+        right = self.scene.get_pairwise_contact_forces(self.finger2_link, object)
+        pushed = (torch.linalg.norm(left, axis=1) >= min_force) & (torch.linalg.norm(right, axis=1) >= min_force)
+        if not bool(pushed.any()):
+            return pushed
+        return Panda.is_grasping(self, object, min_force, max_angle)
+
+
 @register_agent()
-class RoboReelPanda(Panda):
+class RoboReelPanda(ForceFirstGraspCheck, Panda):
     """Franka Panda with ManiSkill's full visual meshes and the wrist camera mount."""
 
     uid = ROBOT_UIDS["original"]
@@ -81,7 +102,7 @@ class RoboReelPanda(Panda):
 
 
 @register_agent()
-class RoboReelPandaLowPoly(Panda):
+class RoboReelPandaLowPoly(ForceFirstGraspCheck, Panda):
     """Franka Panda rendered with its collision geometry as visuals (fast CPU rendering)."""
 
     uid = ROBOT_UIDS["lowpoly"]

@@ -1,11 +1,11 @@
 """Benchmark: env steps/s with ManiSkill's `Panda.is_grasping` and with the force-first check.
 
 Every task whose success asks whether the hand holds something (seven of the ten) calls
-`agent.is_grasping` on each step. `roboreel.tasks.robot.ForceFirstGraspCheck` asks for the
-contact forces first and leaves the finger poses and contact angles to ManiSkill's own method
-where both fingers push (same answers: tests/test_task_pick_cube.py). Per task: state-only
-steps/s of a random arm (the same seeded actions) with each, in alternating blocks in one
-process so that the machine's drift falls on both; and the time of one call. Prints figures;
+`agent.is_grasping` on each step. `roboreel.tasks.robot.ForceFirstGraspCheck` reads the
+contact forces first, in one pass, and leaves the finger poses and contact angles to
+ManiSkill's own method where both fingers push (same answers: tests/test_task_pick_cube.py).
+Per task: state-only steps/s of a random arm (the same seeded actions) with each, in
+alternating blocks in one process so that the machine's drift falls on both. Prints figures;
 asserts nothing.
 
     python scripts/bench_grasp.py [--steps 100] [--blocks 4] [--tasks pick_cube stack_cups ...]
@@ -17,10 +17,8 @@ import argparse
 import os
 import time
 
-import numpy as np
-
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
-TASKS = ("pick_cube", "push_cube", "open_lid", "bowl_in_plate", "stack_cups", "toys_in_basket")  # and empty_basket
+TASKS = ("pick_cube", "push_cube", "open_lid", "bowl_in_plate", "stack_cups", "toys_in_basket", "empty_basket")
 
 
 def block(env, actions) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sapien
+import torch
 
 from roboreel.tasks import make_env
 
@@ -40,8 +41,9 @@ def test_a_cube_in_the_air_but_not_held_is_not_lifted():
 
 
 def test_the_force_first_grasp_check_answers_as_maniskills(monkeypatch):
-    """`robot.ForceFirstGraspCheck` (contact forces first) gives ManiSkill's `Panda.is_grasping`
-    answer on every step of an oracle pick, grasping steps and free ones alike."""
+    """`robot.ForceFirstGraspCheck` (contact forces first, read in one pass) gives ManiSkill's
+    `Panda.is_grasping` answer, and ManiSkill's contact forces bit for bit, on every step of an
+    oracle pick, grasping steps and free ones alike."""
     from mani_skill.agents.robots.panda.panda import Panda
 
     from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
@@ -53,6 +55,9 @@ def test_the_force_first_grasp_check_answers_as_maniskills(monkeypatch):
 
     def both(obj, *args, **kwargs):
         mine, theirs = ours(agent, obj, *args, **kwargs), Panda.is_grasping(agent, obj, *args, **kwargs)
+        forces = agent._finger_forces(obj)
+        scene_forces = [agent.scene.get_pairwise_contact_forces(f, obj) for f in (agent.finger1_link, agent.finger2_link)]
+        assert all(torch.equal(a, b) for a, b in zip(forces, scene_forces, strict=True))
         answers.append((mine.tolist(), theirs.tolist()))
         return mine
 

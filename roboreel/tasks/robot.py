@@ -18,6 +18,7 @@ import torch
 from mani_skill import PACKAGE_ASSET_DIR
 from mani_skill.agents.registration import register_agent
 from mani_skill.agents.robots.panda.panda import Panda
+from mani_skill.utils import common, sapien_utils
 
 _SOURCE_URDF = Path(PACKAGE_ASSET_DIR) / "robots/panda/panda_v3.urdf"  # has the camera mount
 ROBOT_UIDS = {"original": "roboreel_panda", "lowpoly": "roboreel_panda_lowpoly"}
@@ -74,23 +75,46 @@ def _copy(elem: ET.Element) -> ET.Element:
 
 
 class ForceFirstGraspCheck:
-    """ManiSkill's `Panda.is_grasping`, with the contact forces asked first.
+    """ManiSkill's `Panda.is_grasping`, with the contact forces asked first and read in one pass.
 
     A grasp needs both fingers pushing on the object with `min_force`; on most steps of most
     rollouts neither does, and ManiSkill still builds both finger links' 4x4 poses and two contact
-    angles in per-env torch ops: on a CPU about half of a pick task's step (pick_cube, a random
-    arm: scripts/bench_envs.py). Where no sub-env has both forces, the answer is already False;
-    anywhere else ManiSkill's own method answers, so every answer is ManiSkill's (tested on
-    grasping and non-grasping steps).
+    angles in per-env torch ops. On the CPU it also reads the scene's contacts twice, filtering
+    the whole list in Python for each finger: on a CPU the two together were about half of a pick
+    task's step (scripts/bench_grasp.py). Here the contacts are read once and both fingers' pairs
+    collected in one pass, summed by ManiSkill's own `compute_total_impulse`; where no sub-env has
+    both forces the answer is already False, anywhere else ManiSkill's method answers. Every
+    answer is ManiSkill's (tested on grasping and free steps, and on committed rollouts).
     """
 
     def is_grasping(self, object, min_force=0.5, max_angle=85):  # noqa: A002  (ManiSkill's signature)
-        left = self.scene.get_pairwise_contact_forces(self.finger1_link, object)
-        right = self.scene.get_pairwise_contact_forces(self.finger2_link, object)
+        left, right = self._finger_forces(object)
         pushed = (torch.linalg.norm(left, axis=1) >= min_force) & (torch.linalg.norm(right, axis=1) >= min_force)
         if not bool(pushed.any()):
             return pushed
         return Panda.is_grasping(self, object, min_force, max_angle)
+
+    def _finger_forces(self, object) -> tuple[torch.Tensor, torch.Tensor]:  # noqa: A002
+        """Both fingers' contact forces on `object`, (N, 3) each, as `scene.get_pairwise_contact_forces`."""
+        scene = self.scene
+        if scene.gpu_sim_enabled:
+            return (scene.get_pairwise_contact_forces(self.finger1_link, object),
+                    scene.get_pairwise_contact_forces(self.finger2_link, object))
+        # ManiSkill's get_pairwise_contacts for both fingers in one pass. It compares the bodies'
+        # entities; a SAPIEN entity holds one rigid body, so comparing the bodies is the same test
+        # without two property reads a contact (80 contacts on stack_cups: 330 -> 120 us).
+        target = object._bodies[0]
+        fingers = (self.finger1_link._bodies[0], self.finger2_link._bodies[0])
+        pairs = ([], [])
+        for contact in scene.px.get_contacts():
+            first, second = contact.bodies
+            for finger, found in zip(fingers, pairs, strict=True):
+                if first == finger and second == target:
+                    found.append((contact, True))
+                elif first == target and second == finger:
+                    found.append((contact, False))
+        return tuple(common.to_tensor(sapien_utils.compute_total_impulse(found))[None, :] / scene.px.timestep
+                     for found in pairs)
 
 
 @register_agent()

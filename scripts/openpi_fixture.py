@@ -19,8 +19,6 @@ from `fixture_images`.
 
 from __future__ import annotations
 
-import argparse
-import subprocess
 import sys
 import tempfile
 import types
@@ -107,17 +105,10 @@ def answers(model, rng: np.random.Generator) -> dict[str, np.ndarray]:
 
 
 def main() -> None:
-    from openpi_manifest import extract, stub_pytorch_port
+    from openpi_manifest import pinned_openpi
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("openpi", type=Path)
-    parser.add_argument("--commit", default="HEAD")
-    parser.add_argument("--out", type=Path, default=REPO / "tests/data/openpi_pi05_dummy.npz")
-    args = parser.parse_args()
-    commit = subprocess.run(["git", "-C", str(args.openpi), "rev-parse", args.commit], check=True,
-                            capture_output=True, text=True).stdout.strip()
-    sys.path.insert(0, str(extract(args.openpi, commit)))
-    stub_pytorch_port()
+    args = pinned_openpi(__doc__.splitlines()[0], REPO / "tests/data/openpi_pi05_dummy.npz")
+    commit = args.commit
     import jax
     import orbax.checkpoint as ocp
     from flax import nnx

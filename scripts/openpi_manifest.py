@@ -69,16 +69,23 @@ def param_shapes(**config) -> dict[str, list[int]]:
     return {k: [int(d) for d in v.shape] for k, v in sorted(flat.items())}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def pinned_openpi(description: str, out: Path) -> argparse.Namespace:
+    """Parse ``openpi [--commit SHA] [--out PATH]``, then make that commit's openpi importable."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("openpi", type=Path, help="a git checkout of Physical-Intelligence/openpi")
     parser.add_argument("--commit", default="HEAD")
-    parser.add_argument("--out", type=Path, default=REPO / "baselines/pi05/manifests/openpi_pi05_base.json")
+    parser.add_argument("--out", type=Path, default=out)
     args = parser.parse_args()
-    commit = subprocess.run(["git", "-C", str(args.openpi), "rev-parse", args.commit], check=True,
-                            capture_output=True, text=True).stdout.strip()
-    sys.path.insert(0, str(extract(args.openpi, commit)))
+    args.commit = subprocess.run(["git", "-C", str(args.openpi), "rev-parse", args.commit], check=True,
+                                 capture_output=True, text=True).stdout.strip()
+    sys.path.insert(0, str(extract(args.openpi, args.commit)))
     stub_pytorch_port()
+    return args
+
+
+def main() -> None:
+    args = pinned_openpi(__doc__.splitlines()[0], REPO / "baselines/pi05/manifests/openpi_pi05_base.json")
+    commit = args.commit
     keys = param_shapes(pi05=True)
     out = {"layout": "openpi_pi05_jax", "checkpoint": "gs://openpi-assets/checkpoints/pi05_base (params/, orbax)",
            "source": f"Physical-Intelligence/openpi@{commit}: src/openpi/models/pi0.py, gemma.py, siglip.py "

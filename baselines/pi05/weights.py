@@ -91,15 +91,15 @@ def load_pretrained(net: torch.nn.Module, folder: str | Path) -> str:
     from baselines.pi05 import openpi_weights
 
     folder = Path(folder).expanduser()
-    path = folder / "model.safetensors"
+    path, params = folder / "model.safetensors", openpi_weights.params_dir(folder)
     if path.is_file():
         from safetensors.torch import load_file
 
         tensors = load_file(str(path))
-    elif openpi_weights.params_dir(folder) is not None:
-        path = openpi_weights.params_dir(folder)
+    elif params is not None:
+        path = params
         tensors = {k: torch.from_numpy(np.ascontiguousarray(v))
-                   for k, v in openpi_weights.to_lerobot(openpi_weights.read_orbax(folder)).items()}
+                   for k, v in openpi_weights.to_lerobot(openpi_weights.read_orbax(params)).items()}
     else:
         raise WeightsError(f"no {path} and no openpi params/ folder in {folder}; policy.pretrained names a folder "
                            "holding LeRobot's pi0.5 checkpoint (model.safetensors, e.g. lerobot/pi05_base) or "

@@ -5,7 +5,8 @@ are rim grasps: top-down, the fingers straddling the wall at points around the r
 closing axis radial. They are ranked by the paper's cost (`rank_grasps`) and executed
 with the five-phase template; the place target keeps the grasp's offset from the bowl's
 centre, measured from the live poses after the lift, so the bowl lands centred, and
-only grasps that can also reach that place pose are ranked.
+only grasps that can also reach that place pose, with the outer finger clear of the
+plate and the distractors, are ranked.
 """
 
 from __future__ import annotations
@@ -59,6 +60,20 @@ def placeable(env, planner, grasps: list[Grasp], bottom_z: float, drop_height: f
     return [g for g in grasps if planner.ik(sapien.Pose(p=g.pose.p + shift, q=g.pose.q)) is not None]
 
 
+def clear_of_neighbours(env, grasps: list[Grasp], reach: float = 0.06, margin: float = 0.01) -> list[Grasp]:
+    """The rim grasps whose outer finger comes down clear of the plate and every distractor.
+
+    The open outer finger reaches `reach` beyond the TCP along the (radial) closing axis.
+    Where the plate lies within a finger's width of the bowl, the cheapest rim grasp is often
+    the one facing it, and that finger then lands on the plate's rim and drags the plate
+    along during the lift (ND entries 182 and 184 moved it 5.1 and 7.5 cm: strict fails).
+    """
+    others = [(env.plate.pose.sp.p[:2], env.plate_spec.footprint_radius)]
+    others += [(d.entity.pose.sp.p[:2], d.spec.footprint_radius) for d in getattr(env, "distractors", [])]
+    return [g for g in grasps
+            if all(np.linalg.norm(g.pose.p[:2] + reach * g.closing[:2] - q) >= r + margin for q, r in others)]
+
+
 @SOLVERS.register("bowl_in_plate")
 def solve(env, planner, depth: float = 0.03, lift_by: float = 0.12, drop_height: float = 0.01):
     """Pick the bowl by its rim, lift it, lower it onto the plate's centre, release.
@@ -79,7 +94,9 @@ def solve(env, planner, depth: float = 0.03, lift_by: float = 0.12, drop_height:
     wall = extra["radius"] - extra["inner_radius"]
     # Half a wall segment off the collision pieces' seams: the fingers close on a flat piece.
     rim = rim_candidates(bowl.p, bottom, extra["radius"], wall, extra["rim_height"], depth, phase=np.pi / 16)
-    grasp = choose_grasp(env, planner, placeable(env, planner, rim, bottom, drop_height) or rim)
+    clear = clear_of_neighbours(env, rim)
+    grasp = choose_grasp(env, planner, placeable(env, planner, clear, bottom, drop_height)
+                         or placeable(env, planner, rim, bottom, drop_height) or rim)
     yield from pick(env, planner, grasp)
     yield from lift(env, planner, lift_by)
     # From the live poses: the bowl may have shifted in the hand during the lift.
@@ -88,3 +105,6 @@ def solve(env, planner, depth: float = 0.03, lift_by: float = 0.12, drop_height:
     plate = env.plate.pose.sp
     target = np.r_[plate.p[:2] + (tcp.p[:2] - bowl.p[:2]), _plate_floor(env) + drop_height + tcp_above_bottom]
     yield from place(env, planner, target)
+
+
+solve.revision = 2  # 2: rim grasps whose outer finger would land on the plate (or a distractor) are not chosen

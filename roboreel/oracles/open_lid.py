@@ -3,8 +3,8 @@
 The knob is round, so the analytic candidates are top-down grasps across it at several
 closing directions, ranked by the paper's cost. The put-down spot is chosen on a ring
 around the pot, inside the comfortable reach and clear of every distractor, from the
-live poses after the lift; the five-phase template does the rest (its last phases with
-an RRT fallback, see `put_down`).
+live poses after the lift; the lid is carried level until it is over its spot, then lowered
+(see `put_down`).
 """
 
 from __future__ import annotations
@@ -72,14 +72,20 @@ def place_target(env, planner, distance: float, drop_height: float) -> np.ndarra
 
 
 def put_down(env, planner, target_p, pre_height: float = 0.08, release_steps: int = 8):
-    """The template's transport, pre-place, drop and retreat, with an RRT fallback on the way down.
+    """Level transport, a straight descent, the drop and the retreat, with RRT fallbacks.
 
+    The transport keeps the lift's height until the lid is over its spot: a straight line
+    from above the pot down to the pre-place pose brings the lid's rim below the pot's rim
+    before it has cleared it (ND entry 181 and WD entry 180 knocked the pot off the table).
     `templates.place` lowers by screw motion only; beside the pot, at the edge of the
     workspace, that straight line occasionally leaves the joint limits although both of its
     ends have IK solutions, and RRT-Connect then still finds the way.
     """
-    q = env.agent.tcp.pose.sp.q
-    yield move(planner, sapien.Pose(p=np.asarray(target_p) + [0, 0, pre_height], q=q), GRIPPER_CLOSED, "transport")
+    tcp = env.agent.tcp.pose.sp
+    target_p, q = np.asarray(target_p), tcp.q
+    level = np.r_[target_p[:2], max(tcp.p[2], target_p[2] + pre_height)]
+    yield move(planner, sapien.Pose(p=level, q=q), GRIPPER_CLOSED, "transport")
+    yield move(planner, sapien.Pose(p=target_p + [0, 0, pre_height], q=q), GRIPPER_CLOSED, "lower")
     yield move(planner, sapien.Pose(p=np.asarray(target_p), q=q), GRIPPER_CLOSED, "pre-place")
     yield hold_actions(planner.qpos(), GRIPPER_OPEN, release_steps)
     tcp = env.agent.tcp.pose.sp
@@ -106,3 +112,6 @@ def solve(env, planner, depth: float = 0.009, lift_by: float = 0.10, drop_height
     # From the live poses: the lid may have turned or slipped in the hand during the lift.
     distance = env.pot_radius + env.lid_spec.footprint_radius + spot_gap
     yield from put_down(env, planner, place_target(env, planner, distance, drop_height))
+
+
+solve.revision = 2  # 2: the lid is carried level over its spot before it is lowered (the pot stays put)

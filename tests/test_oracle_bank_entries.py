@@ -24,6 +24,7 @@ def _replay(task: str, index: int, distract: bool = False):
 @pytest.mark.parametrize("task, index, why", [
     ("open_lid", 181, "a straight transport down from the lift knocked the pot off the table"),
     ("bowl_in_plate", 182, "the outer finger landed on the plate's rim and dragged the plate 5 cm"),
+    ("stack_cups", 194, "the light-blue cup, slid 7 mm in the hand, caught the red rim and the stack toppled"),
 ])
 def test_oracle_solves_the_entry_under_strict(task, index, why):
     env = _replay(task, index)

@@ -164,17 +164,24 @@ def pick_up(env, planner, actor, candidates: list[Grasp], clear_z: float,
 
 
 def put_down(env, planner, actor, target_p, pre_height: float = 0.08, release: float = GRIPPER_OPEN,
-             release_steps: int = 8) -> Iterator[np.ndarray]:
+             release_steps: int = 8, settle_steps: int = 0) -> Iterator[np.ndarray]:
     """The template's transport, pre-place and drop, aimed so the object's origin reaches `target_p`.
 
     The transport waypoint is `pre_height` straight above the target, so the last leg is
     a vertical screw motion (the object goes down into a cup or a basket, never sideways).
-    The gripper opens to `release` (normalized) and retreats straight up by `pre_height`.
+    With `settle_steps`, the arm holds the waypoint that long and the descent is re-aimed
+    from the settled pose and grasp (the PD arm lags a fast transport by millimetres, and a
+    held object swings in the fingers). The gripper opens to `release` (normalized) and
+    retreats straight up by `pre_height`.
     """
     tcp_target = np.asarray(target_p, float) + held_offset(env, actor)
     q = env.agent.tcp.pose.sp.q
     above = sapien.Pose(p=tcp_target + [0, 0, pre_height], q=q)
-    yield move_far(planner, above, GRIPPER_CLOSED, "transport")
+    transport = move_far(planner, above, GRIPPER_CLOSED, "transport")
+    yield transport
+    if settle_steps:
+        yield hold_actions(transport[-1, :7], GRIPPER_CLOSED, settle_steps)
+        tcp_target = np.asarray(target_p, float) + held_offset(env, actor)
     lower = move(planner, sapien.Pose(p=tcp_target, q=q), GRIPPER_CLOSED, "pre-place", screw_only=True)
     yield lower
     yield hold_actions(lower[-1, :7], release, release_steps)

@@ -35,7 +35,7 @@ def _tallest_top(env) -> float:
 
 
 def nest(env, planner, upper, lower, grasp_height: float, drop: float,
-         clearance: float) -> Iterator[np.ndarray]:
+         clearance: float, settle_steps: int) -> Iterator[np.ndarray]:
     """Pick cup `upper` and nest it in cup `lower` (both BuiltAssets)."""
     ex = upper.spec.extra
     # The palm must clear the rim, and once nested the fingertips the lower cup's rim.
@@ -49,12 +49,23 @@ def nest(env, planner, upper, lower, grasp_height: float, drop: float,
     carry_z = _tallest_top(env) + clearance + upper.spec.half_size[2]
     yield from pick_up(env, planner, upper.entity, candidates, clear_z=carry_z)
     target = lower.entity.pose.p[0].cpu().numpy() + [0.0, 0.0, ex["nest_height"] + drop]
-    yield from put_down(env, planner, upper.entity, target, pre_height=max(0.04, carry_z - target[2]))
+    yield from put_down(env, planner, upper.entity, target, pre_height=max(0.04, carry_z - target[2]),
+                        settle_steps=settle_steps)
 
 
 @SOLVERS.register("stack_cups")
-def solve(env, planner, grasp_height: float = 0.06, drop: float = 0.01, clearance: float = 0.04):
-    """Nest red in dark blue, then light blue in red; every phase from the live state."""
+def solve(env, planner, grasp_height: float = 0.06, drop: float = 0.01, clearance: float = 0.04,
+          settle_steps: int = 10):
+    """Nest red in dark blue, then light blue in red; every phase from the live state.
+
+    Args:
+        settle_steps: steps held above the lower cup before the descent is re-aimed (a cup
+            lowered 6 mm off the lower one's axis, as the lagging arm left it, caught the rim,
+            tilted the stack and toppled it on release: ND entry 194 under strict).
+    """
     for upper, lower in ORDER:
-        yield from nest(env, planner, env.cups[upper], env.cups[lower], grasp_height, drop, clearance)
+        yield from nest(env, planner, env.cups[upper], env.cups[lower], grasp_height, drop, clearance, settle_steps)
     yield from retreat_to(env, planner, _tallest_top(env) + 0.1)
+
+
+solve.revision = 2  # 2: the arm settles above the lower cup and the descent is re-aimed

@@ -170,9 +170,10 @@ def put_down(env, planner, actor, target_p, pre_height: float = 0.08, release: f
     The transport waypoint is `pre_height` straight above the target, so the last leg is
     a vertical screw motion (the object goes down into a cup or a basket, never sideways).
     With `settle_steps`, the arm holds the waypoint that long and the descent is re-aimed
-    from the settled pose and grasp (the PD arm lags a fast transport by millimetres, and a
-    held object swings in the fingers). The gripper opens to `release` (normalized) and
-    retreats straight up by `pre_height`.
+    from the object's offset in the hand measured then: a held object can slide in the
+    fingers during a fast transport (a cup by 7 mm on stack_cups ND entry 194), and the
+    offset measured after the lift no longer holds. The gripper opens to `release`
+    (normalized) and retreats straight up by `pre_height`.
     """
     tcp_target = np.asarray(target_p, float) + held_offset(env, actor)
     q = env.agent.tcp.pose.sp.q

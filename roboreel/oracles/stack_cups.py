@@ -60,8 +60,9 @@ def solve(env, planner, grasp_height: float = 0.06, drop: float = 0.01, clearanc
 
     Args:
         settle_steps: steps held above the lower cup before the descent is re-aimed (a cup
-            lowered 6 mm off the lower one's axis, as the lagging arm left it, caught the rim,
-            tilted the stack and toppled it on release: ND entry 194 under strict).
+            that had slid 7 mm in the hand during the transport was lowered that far off the
+            lower one's axis, caught its rim, tilted the stack, and the stack toppled on
+            release: ND entry 194 under strict).
     """
     for upper, lower in ORDER:
         yield from nest(env, planner, env.cups[upper], env.cups[lower], grasp_height, drop, clearance, settle_steps)

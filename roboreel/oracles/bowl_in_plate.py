@@ -94,9 +94,8 @@ def solve(env, planner, depth: float = 0.03, lift_by: float = 0.12, drop_height:
     wall = extra["radius"] - extra["inner_radius"]
     # Half a wall segment off the collision pieces' seams: the fingers close on a flat piece.
     rim = rim_candidates(bowl.p, bottom, extra["radius"], wall, extra["rim_height"], depth, phase=np.pi / 16)
-    clear = clear_of_neighbours(env, rim)
-    grasp = choose_grasp(env, planner, placeable(env, planner, clear, bottom, drop_height)
-                         or placeable(env, planner, rim, bottom, drop_height) or rim)
+    ok = placeable(env, planner, rim, bottom, drop_height)
+    grasp = choose_grasp(env, planner, clear_of_neighbours(env, ok) or ok or rim)
     yield from pick(env, planner, grasp)
     yield from lift(env, planner, lift_by)
     # From the live poses: the bowl may have shifted in the hand during the lift.

@@ -10,10 +10,12 @@ tests), and written to results/bench/runner.txt with --out:
    the worker pool already started (a multirun starts it once) and from cold;
 3. peak resident memory of the parent and of each worker;
 4. the exact restore (reconfigure + set state) per rollout, before and after the
-   collector freeze the runner applies, as a share of a bare rollout; and whether
-   restoring without the rebuild would replay exactly (it does not on every task).
+   collector freeze the runner applies, as a share of a bare rollout;
+5. whether restoring without the rebuild would replay exactly (it does not on every task);
+6. a process's first job beside its second: the objects left to the collector, whose full
+   walk ends every restore (imports made after the job's gc freeze stay in it).
 
-    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--out results/bench/runner.txt]
+    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -210,6 +212,46 @@ def section_workers(args, out: list) -> None:
     discard_pool(2)
 
 
+FIRST_JOBS = """
+import gc, json, sys, time
+sys.path.insert(0, sys.argv[1])
+from scripts.bench_runner import FAST, compose
+from roboreel.protocol.cell import run_plan
+from roboreel.protocol.worker import RolloutWorker
+walk, started = [0.0, 0], [0.0]
+def timed(phase, info):
+    if phase == "start":
+        started[0] = time.perf_counter()
+    elif info["generation"] == 2:
+        walk[0] += time.perf_counter() - started[0]; walk[1] += 1
+gc.callbacks.append(timed)
+cfg = compose(*FAST, "policy=random", "task.max_episode_steps=%d")
+for job in range(2):
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
+    tracked, walk[:] = len(gc.get_objects()), [0.0, 0]
+    t0 = time.perf_counter()
+    list(worker.run(run_plan(0, %d, 3, with_demos=False)))
+    print(json.dumps(dict(job=job, tracked=tracked, walk_ms=1e3 * walk[0] / max(walk[1], 1), s=time.perf_counter() - t0)))
+    worker.close()
+"""
+
+
+def section_first_job(args) -> list:
+    """A process's first job vs its second: objects left to the collector, and its full walk per restore."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", FIRST_JOBS % (args.steps, args.first_rollouts), str(REPO)],
+                          capture_output=True, text=True, check=True, cwd=REPO)
+    jobs = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    out = ["", f"6. a process's first job vs its second (pick_cube, random, {args.first_rollouts} rollouts each, one process)",
+           f"{'':14s}{'tracked objects':>16s}{'full gc walk / restore (ms)':>29s}{'wall (s)':>10s}"]
+    for j in jobs:
+        out.append(f"{'job ' + str(j['job']):14s}{j['tracked']:16d}{j['walk_ms']:29.1f}{j['s']:10.2f}")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rollouts", type=int, default=20)
@@ -217,7 +259,9 @@ def main() -> None:
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
-    ap.add_argument("--sections", default="overhead,workers,rebuild", help="comma list of overhead, workers, rebuild")
+    ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
+    ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob",
+                    help="comma list of overhead, workers, rebuild, firstjob")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     todo = set(args.sections.split(","))
@@ -231,6 +275,8 @@ def main() -> None:
         out += ["", "5. restoring without the rebuild (reset + set state, no reconfigure): exact replay?"]
         for task in ("pick_cube", "close_drawer", "bowl_in_plate"):
             out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
+    if "firstjob" in todo:
+        out += section_first_job(args)
     text = "\n".join(out)
     print(text)
     if args.out:

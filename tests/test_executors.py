@@ -258,6 +258,31 @@ def test_worker_builds_what_the_config_says(compose, tmp_path):
         worker.close()
 
 
+FIRST_JOB = """
+import gc, sys
+from tests.conftest import _composer
+from roboreel.protocol.cell import RolloutSpec
+from roboreel.protocol.worker import RolloutWorker
+cfg = _composer("config")("suite=PD", "suite.setting=clean", "policy=zero", "task.max_episode_steps=3")
+worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="zero"))
+(rec,) = worker.run([RolloutSpec(0, 0, 0, None)])
+print(len(gc.get_objects()))
+"""
+
+
+def test_a_first_job_leaves_the_collector_little_to_walk():
+    """Every exact restore ends in ManiSkill's full gc.collect(), which walks what is not frozen.
+
+    What a process's first job imported after `freeze_gc` (the assets, the code-commit reader
+    with pandas and scipy) was about 49,000 objects in that walk, 44 ms a restore; a later job
+    of the same process leaves about 600 (the scene's).
+    """
+    proc = subprocess.run([sys.executable, "-c", FIRST_JOB], cwd=REPO, capture_output=True, text=True, timeout=300,
+                          env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert int(proc.stdout.split()[-1]) < 5_000
+
+
 def test_env_provides_declared_observations_and_only_privileged_policies_get_the_env(two_envs):
     from tests.policies import PoseReader
 

@@ -19,13 +19,16 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 import roboreel
+import roboreel.assets  # noqa: F401  (imported here, before freeze_gc, not first by the env build)
 from roboreel.demos.dataset import BlankDemo
 from roboreel.policies.base import Episode, as_batched
 from roboreel.protocol.cell import RolloutSpec
 from roboreel.protocol.identity import horizon, run_label, suite_distract
 from roboreel.protocol.records import RolloutRecord
 from roboreel.protocol.rollout import RolloutLoop
+from roboreel.protocol.simenvs import CPUEnvs
 from roboreel.protocol.videos import Clip, FrameRecorder
+from roboreel.results.manifest import code_commit
 from roboreel.tasks.criteria import STRICT_VERSION
 from roboreel.tasks.distractors import DISTRACTOR_VERSION
 
@@ -69,8 +72,11 @@ def freeze_gc() -> None:
     objects: measured 170 of a restore's 280 ms on pick_cube. After the freeze it walks
     only what was made since (the scenes), which it still collects. Once a process was not
     enough: a job's imports after the first freeze (the policy's module, the env's) stayed
-    in every walk, about 50,000 objects, 20 ms a restore (scripts/bench_runner.py). The
-    collect first frees the scenes of a job that ended, so they are not frozen.
+    in every walk, about 50,000 objects, 20 ms a restore (scripts/bench_runner.py). Nor was
+    it for a process's first job: what the env build and the records' versions import on
+    first use (the assets; the code-commit reader, with roboreel.results' pandas and scipy)
+    came after its freeze, about 49,000 objects and 44 ms a restore, so this module imports
+    them. The collect first frees the scenes of a job that ended, so they are not frozen.
     """
     gc.collect()
     gc.freeze()
@@ -113,8 +119,6 @@ class RolloutWorker:
         self.watch = cfg.suite.demo_condition is not None and self.policy.uses_demo
         freeze_gc()
         if envs is None:
-            from roboreel.protocol.simenvs import CPUEnvs
-
             envs = lambda c, cams: CPUEnvs([build_env(c, cams)], cams)  # noqa: E731
         self.envs = envs(cfg, tuple(self.policy.cameras))
         self.spec = self.envs.spec(self.task, horizon(cfg))
@@ -142,8 +146,6 @@ class RolloutWorker:
         import sapien
 
         u = self.envs.unwrapped(0)
-        from roboreel.results.manifest import code_commit
-
         return dict(roboreel=roboreel.__version__, code_commit=code_commit(), mani_skill=mani_skill.__version__, sapien=sapien.__version__,
                     **stack_versions(), bank_sha256=self.bank.sha256, env_version=u.ENV_VERSION,
                     robot_visuals="lowpoly" if u.robot_uids.endswith("lowpoly") else "original",

@@ -46,17 +46,23 @@ def compose(*overrides):
         return hydra_compose("config", overrides=list(overrides))
 
 
-def run_job(*overrides) -> tuple[float, list]:
-    """One run through the real session; (wall seconds, records)."""
+def run_job(*overrides) -> tuple[float, list, float]:
+    """One run through the real session; (wall seconds, records, CPU seconds of this process's threads).
+
+    The CPU seconds say how many cores a serial run keeps busy: rendering (lavapipe) runs threads of
+    its own, and what they take is not there for a second worker.
+    """
+    import resource
+
     from roboreel.protocol.session import RunSession
 
     with tempfile.TemporaryDirectory() as tmp:
         session = RunSession(compose(*FAST, *overrides, f"results_dir={tmp}"))
-        t0 = time.perf_counter()
+        t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
         session.execute()
-        elapsed = time.perf_counter() - t0
+        elapsed, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
         session.close()
-        return elapsed, session.records.records
+        return elapsed, session.records.records, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
 
 
 def bare_loop(env, bank, rollouts: int) -> tuple[float, int]:
@@ -195,18 +201,20 @@ def section_workers(args, out: list) -> None:
     for name, extra, n in (("state-only", (), args.rollouts),
                            ("two cameras", ("+policy.model.cameras=[front,hand]",), args.cam_rollouts)):
         common = ("policy=random", f"eval.rollouts={n}", f"task.max_episode_steps={args.cam_steps if extra else args.steps}", *extra)
-        t_serial, a = run_job(*common)
+        t_serial, a, cpu_serial = run_job(*common)
         discard_pool(2)
-        t_cold, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
-        t_warm, b = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        t_cold, _, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        t_warm, b, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
         assert [r.action_sha256 for r in sorted(a, key=lambda r: r.rollout)] == \
                [r.action_sha256 for r in sorted(b, key=lambda r: r.rollout)]
-        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold))
+        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold, cpu_serial / t_serial))
         rss = list(_POOLS[2].peak_rss_mb)
     out += ["", "2. serial vs eval.executor=workers eval.workers=2 on pick_cube (rollouts / min; same actions checked)",
-            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"]
-    for name, n, s, w, c in rows:
-        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x   (target >= 1.8x warm)")
+            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"
+            f"{'serial: cores busy':>20s}"]
+    for name, n, s, w, c, busy in rows:
+        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x{busy:20.2f}"
+                   f"   (target >= 1.8x warm; {os.cpu_count()} cores here)")
     out += ["", "3. peak resident memory (MB)",
             f"  parent {peak_rss_mb():.0f}; workers " + ", ".join(f"{m:.0f}" for m in rss) + "   (target <= 1024 a worker)"]
     discard_pool(2)

@@ -10,10 +10,12 @@ tests), and written to results/bench/runner.txt with --out:
    the worker pool already started (a multirun starts it once) and from cold;
 3. peak resident memory of the parent and of each worker;
 4. the exact restore (reconfigure + set state) per rollout, before and after the
-   collector freeze the runner applies, as a share of a bare rollout; and whether
-   restoring without the rebuild would replay exactly (it does not on every task).
+   collector freeze the runner applies, as a share of a bare rollout;
+5. whether restoring without the rebuild would replay exactly (it does not on every task);
+6. a process's first job beside its second: the objects left to the collector, whose full
+   walk ends every restore (imports made after the job's gc freeze stay in it).
 
-    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--out results/bench/runner.txt]
+    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -44,17 +46,23 @@ def compose(*overrides):
         return hydra_compose("config", overrides=list(overrides))
 
 
-def run_job(*overrides) -> tuple[float, list]:
-    """One run through the real session; (wall seconds, records)."""
+def run_job(*overrides) -> tuple[float, list, float]:
+    """One run through the real session; (wall seconds, records, CPU seconds of this process's threads).
+
+    The CPU seconds say how many cores a serial run keeps busy: rendering (lavapipe) runs threads of
+    its own, and what they take is not there for a second worker.
+    """
+    import resource
+
     from roboreel.protocol.session import RunSession
 
     with tempfile.TemporaryDirectory() as tmp:
         session = RunSession(compose(*FAST, *overrides, f"results_dir={tmp}"))
-        t0 = time.perf_counter()
+        t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
         session.execute()
-        elapsed = time.perf_counter() - t0
+        elapsed, r1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_SELF)
         session.close()
-        return elapsed, session.records.records
+        return elapsed, session.records.records, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
 
 
 def bare_loop(env, bank, rollouts: int) -> tuple[float, int]:
@@ -193,21 +201,63 @@ def section_workers(args, out: list) -> None:
     for name, extra, n in (("state-only", (), args.rollouts),
                            ("two cameras", ("+policy.model.cameras=[front,hand]",), args.cam_rollouts)):
         common = ("policy=random", f"eval.rollouts={n}", f"task.max_episode_steps={args.cam_steps if extra else args.steps}", *extra)
-        t_serial, a = run_job(*common)
+        t_serial, a, cpu_serial = run_job(*common)
         discard_pool(2)
-        t_cold, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
-        t_warm, b = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        t_cold, _, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
+        t_warm, b, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
         assert [r.action_sha256 for r in sorted(a, key=lambda r: r.rollout)] == \
                [r.action_sha256 for r in sorted(b, key=lambda r: r.rollout)]
-        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold))
+        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold, cpu_serial / t_serial))
         rss = list(_POOLS[2].peak_rss_mb)
     out += ["", "2. serial vs eval.executor=workers eval.workers=2 on pick_cube (rollouts / min; same actions checked)",
-            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"]
-    for name, n, s, w, c in rows:
-        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x   (target >= 1.8x warm)")
+            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"
+            f"{'serial: cores busy':>20s}"]
+    for name, n, s, w, c, busy in rows:
+        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x{busy:20.2f}"
+                   f"   (target >= 1.8x warm; {os.cpu_count()} cores here)")
     out += ["", "3. peak resident memory (MB)",
             f"  parent {peak_rss_mb():.0f}; workers " + ", ".join(f"{m:.0f}" for m in rss) + "   (target <= 1024 a worker)"]
     discard_pool(2)
+
+
+FIRST_JOBS = """
+import gc, json, sys, time
+sys.path.insert(0, sys.argv[1])
+from scripts.bench_runner import FAST, compose
+from roboreel.protocol.cell import run_plan
+from roboreel.protocol.worker import RolloutWorker
+walk, started = [0.0, 0], [0.0]
+def timed(phase, info):
+    if phase == "start":
+        started[0] = time.perf_counter()
+    elif info["generation"] == 2:
+        walk[0] += time.perf_counter() - started[0]; walk[1] += 1
+gc.callbacks.append(timed)
+cfg = compose(*FAST, "policy=random", "task.max_episode_steps=%d")
+for job in range(2):
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
+    tracked, walk[:] = len(gc.get_objects()), [0.0, 0]
+    t0 = time.perf_counter()
+    list(worker.run(run_plan(0, %d, 3, with_demos=False)))
+    print(json.dumps(dict(job=job, tracked=tracked, walk_ms=1e3 * walk[0] / max(walk[1], 1), s=time.perf_counter() - t0)))
+    worker.close()
+"""
+
+
+def section_first_job(args) -> list:
+    """A process's first job vs its second: objects left to the collector, and its full walk per restore."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", FIRST_JOBS % (args.steps, args.first_rollouts), str(REPO)],
+                          capture_output=True, text=True, check=True, cwd=REPO)
+    jobs = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    out = ["", f"6. a process's first job vs its second (pick_cube, random, {args.first_rollouts} rollouts each, one process)",
+           f"{'':14s}{'tracked objects':>16s}{'full gc walk / restore (ms)':>29s}{'wall (s)':>10s}"]
+    for j in jobs:
+        out.append(f"{'job ' + str(j['job']):14s}{j['tracked']:16d}{j['walk_ms']:29.1f}{j['s']:10.2f}")
+    return out
 
 
 def main() -> None:
@@ -217,7 +267,9 @@ def main() -> None:
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
-    ap.add_argument("--sections", default="overhead,workers,rebuild", help="comma list of overhead, workers, rebuild")
+    ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
+    ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob",
+                    help="comma list of overhead, workers, rebuild, firstjob")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     todo = set(args.sections.split(","))
@@ -231,6 +283,8 @@ def main() -> None:
         out += ["", "5. restoring without the rebuild (reset + set state, no reconfigure): exact replay?"]
         for task in ("pick_cube", "close_drawer", "bowl_in_plate"):
             out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
+    if "firstjob" in todo:
+        out += section_first_job(args)
     text = "\n".join(out)
     print(text)
     if args.out:

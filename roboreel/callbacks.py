@@ -4,7 +4,8 @@ A callback runs in the launching process, so it works with any launcher (basic,
 submitit_local, submitit_slurm) once every job has written its records. Jobs of a sweep
 that keeps going and failed (`roboreel.protocol.failures`) are listed after the table,
 and the multirun then exits non-zero: the table is written, and nobody mistakes it for
-a finished one.
+a finished one. Failures an earlier sweep left in cells this one did not run (a re-run of
+one row beside a row that needs a VLM endpoint) are listed apart and do not fail it.
 """
 
 from __future__ import annotations
@@ -27,11 +28,27 @@ class SweepFailed(SystemExit):
     """
 
 
+def _failure_files(results_dir: Path, labels) -> list[Path]:
+    from roboreel.protocol.failures import failure_files
+    from roboreel.results.seeds import seed_roots
+
+    return [p for root in seed_roots(results_dir).values() for p in failure_files(root, labels)]
+
+
 class AggregateTables(Callback):
     """Writes table.csv / table.tex / the chart of the swept suite, and prints the table."""
 
+    def __init__(self) -> None:
+        self._standing: dict = {}  # failure files before the sweep, and their stamps
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from roboreel.protocol.failures import failure_stamps
+
+        results_dir = Path(to_absolute_path(str(config.results_dir)))
+        self._standing = failure_stamps(_failure_files(results_dir, sweep_labels(config)))
+
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
-        from roboreel.protocol.failures import read_failures
+        from roboreel.protocol.failures import failure_stamps, read_failure
         from roboreel.results import aggregate_results, format_table_text
         from roboreel.results.seeds import seed_roots, write_seed_tables
 
@@ -53,7 +70,13 @@ class AggregateTables(Callback):
         for name, n_seeds in tables.items():
             if n_seeds > 1 and write_seed_tables(results_dir, name, rollouts) is not None:
                 print(f"\n[roboreel] {name} over {n_seeds} training seeds -> {results_dir}/seeds/{name}/table.{{csv,tex}}")
-        failed = [f for root in roots.values() for f in read_failures(root, labels)]
+        stamps = failure_stamps(_failure_files(results_dir, labels))
+        earlier = [read_failure(p) for p, st in stamps.items() if self._standing.get(p) == st]
+        failed = [read_failure(p) for p, st in stamps.items() if self._standing.get(p) != st]
+        if earlier:
+            print(f"\n[roboreel] {len(earlier)} cell run{'s' if len(earlier) != 1 else ''} of the table failed in an "
+                  "earlier sweep and were not run by this one (footnoted in the table):\n"
+                  + "\n".join(f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in earlier))
         if failed:
             lines = [f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in failed]
             raise SweepFailed(f"{len(failed)} job{'s' if len(failed) != 1 else ''} of the sweep failed (their cells "

@@ -74,6 +74,29 @@ def test_a_sweep_over_seeds_keeps_going_past_a_failed_job_and_tables_every_seed(
     assert seeds.at["zero", "seeds"] == "0,42" and seeds.at["zero", "n_seeds"] == 2
 
 
+def test_a_failure_an_earlier_sweep_left_is_listed_but_fails_only_the_sweep_that_wrote_it(compose, tmp_path, capsys):
+    """Re-running one row beside a row that cannot run (no VLM endpoint, say): its standing
+    failures stay footnoted and printed, and exit non-zero only from the sweep whose job failed."""
+    from roboreel.callbacks import AggregateTables, SweepFailed
+    from roboreel.protocol.failures import record_failure
+
+    cfg = compose("+sweep=ND", "eval.rollouts=2", f"results_dir={tmp_path}")
+    _write_policy(tmp_path, "ND", "zero", "reference")
+    _cell(tmp_path, "ND", "zero", "pick_cube", [0, 0, 0], n=2)
+    _write_policy(tmp_path, "ND", "seedo", "explicit")
+    old = compose("+sweep=ND", "policy=seedo", "task=bowl_in_plate", "eval.run=1", f"results_dir={tmp_path}")
+    record_failure(tmp_path / "ND/seedo/bowl_in_plate/run1.jsonl", old, "ND", RuntimeError("no VLM endpoint"))
+    callback = AggregateTables()
+    callback.on_multirun_start(cfg)
+    callback.on_multirun_end(cfg)  # nothing of this sweep failed
+    out = capsys.readouterr().out
+    assert "1 cell run of the table failed in an earlier sweep" in out and "ND seedo bowl_in_plate run 1: RuntimeError" in out
+    callback.on_multirun_start(cfg)
+    record_failure(tmp_path / "ND/seedo/bowl_in_plate/run1.jsonl", old, "ND", RuntimeError("no VLM endpoint"))  # failed again
+    with pytest.raises(SweepFailed, match="1 job of the sweep failed"):
+        callback.on_multirun_end(cfg)
+
+
 def test_each_table_is_a_captioned_labelled_float_compiled_where_tex_is(tmp_path):
     from roboreel.results import aggregate_results
 

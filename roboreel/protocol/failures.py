@@ -4,7 +4,9 @@ One failed cell (a missing checkpoint, an unreachable server) must not cost a 1,
 sweep its table. A sweep (`sweep.keep_going`) therefore records a job's exception as
 `<label>/<policy>/<task>/run<K>.failed.json` and goes on; the end-of-sweep callback writes
 the table (the cell shows ``--``, footnoted with the reason and the fix), prints every
-failure and exits non-zero. A later job that runs the cell removes the file.
+failure and exits non-zero when jobs of that sweep failed (a failure left by an earlier
+sweep, of a cell this one did not run, is listed as such and does not fail it). A later
+job that runs the cell removes the file.
 """
 
 from __future__ import annotations
@@ -65,18 +67,33 @@ def clear_failure(run_file: Path) -> None:
     failure_path(run_file).unlink(missing_ok=True)
 
 
+def failure_files(results_dir: str | Path, labels=None) -> list[Path]:
+    """The job-failure files under a results folder (of `labels` only, when given)."""
+    paths = sorted(Path(results_dir).glob(f"*/*/*/run*{FAILED_SUFFIX}"))
+    return [p for p in paths if labels is None or p.parts[-4] in labels]
+
+
+def read_failure(path: Path) -> JobFailure:
+    try:
+        return JobFailure(**json.loads(path.read_text()))
+    except (ValueError, TypeError):  # a torn or foreign file: say so rather than hide the cell
+        return JobFailure(path.parts[-4], path.parts[-3], path.parts[-2], -1, f"unreadable failure file {path}", "", "")
+
+
 def read_failures(results_dir: str | Path, labels=None) -> list[JobFailure]:
     """Every recorded job failure under a results folder (of `labels` only, when given)."""
-    out = []
-    for path in sorted(Path(results_dir).glob(f"*/*/*/run*{FAILED_SUFFIX}")):
-        if labels is not None and path.parts[-4] not in labels:
-            continue
+    return [read_failure(p) for p in failure_files(results_dir, labels)]
+
+
+def failure_stamps(paths) -> dict[Path, tuple[int, int]]:
+    """Each failure file's (inode, mtime in ns): a job that fails again replaces its file, so a
+    stamp that changed over a sweep says the sweep wrote it (no clocks are compared: jobs may
+    run on other hosts)."""
+    out = {}
+    for p in paths:
         try:
-            out.append(JobFailure(**json.loads(path.read_text())))
-        except (ValueError, TypeError):  # a torn or foreign file: say so rather than hide the cell
-            out.append(JobFailure(path.parts[-4], path.parts[-3], path.parts[-2], -1,
-                                  f"unreadable failure file {path}", "", ""))
+            st = p.stat()
+        except FileNotFoundError:  # removed meanwhile by the job that ran the cell
+            continue
+        out[p] = (st.st_ino, st.st_mtime_ns)
     return out
-
-
-__all__ = ["JobFailure", "clear_failure", "failure_path", "keep_going", "read_failures", "record_failure"]

@@ -97,3 +97,7 @@ def failure_stamps(paths) -> dict[Path, tuple[int, int]]:
             continue
         out[p] = (st.st_ino, st.st_mtime_ns)
     return out
+
+
+__all__ = ["JobFailure", "clear_failure", "failure_files", "failure_path", "failure_stamps", "keep_going", "read_failure",
+           "read_failures", "record_failure"]

@@ -119,6 +119,23 @@ def test_tables_test_every_learned_cell_against_random_on_the_same_entries(tmp_p
     assert list(table["task"]) == ["push_cube", "pooled"] and table["p_a_greater"].iloc[0] == pytest.approx(0.5 ** 30)
 
 
+def test_a_learned_cell_not_above_its_own_shuffled_run_is_marked(tmp_path):
+    """Each task has its own scene: a row can beat random without watching; its shuffled twin tells."""
+    for run in range(3):
+        _write(tmp_path, "ND", "random", "push_cube", run, [False] * 20)
+        for policy, watched, shuffled in (("watches", 16, 6), ("blind", 12, 12)):
+            _write(tmp_path, "ND", policy, "push_cube", run, [i < watched for i in range(20)])
+            _write(tmp_path, "ND-shuffled", policy, "push_cube", run, [i < shuffled for i in range(20)], demo_mode="shuffled")
+    frame = aggregate_results(tmp_path, charts=False)["ND"].set_index("policy")
+    assert frame.at["watches", "above_shuffled"] and frame.at["watches", "p_vs_shuffled"] == pytest.approx(0.5 ** 30)
+    assert frame.at["blind", "above_chance"] and frame.at["blind", "above_shuffled"] is False  # no discordant pair
+    assert frame.at["blind", "p_vs_shuffled"] == 1.0 and math.isnan(frame.at["random", "p_vs_shuffled"])
+    tex = (tmp_path / "ND" / "table.tex").read_text()
+    assert tex.count(r"^{\P}$") == 1 and "Not above its own shuffled-demo run" in tex
+    csv = pd.read_csv(tmp_path / "ND" / "table.csv")
+    assert {"p_vs_shuffled", "above_shuffled"} <= set(csv.columns)
+
+
 # ---------------------------------------------------------------- completeness and refusals
 def test_completeness_rules():
     rows = lambda runs: pd.DataFrame([{"run": r, "rollout": i, "success": True} for r, n in runs for i in range(n)])  # noqa: E731

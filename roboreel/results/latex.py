@@ -55,6 +55,8 @@ DEMO_NOTES = {
 }
 CHANCE_NOTE = (r"$^\S$ Not above the random policy on the same bank entries (one-sided exact McNemar "
                r"test on the discordant rollouts, $p \geq 0.05$).")
+SHUFFLED_NOTE = (r"$^\P$ Not above its own shuffled-demo run (each rollout shown another task's video) on the "
+                 r"same bank entries (the same test): not shown to learn from the demonstration.")
 _ESCAPED = frozenset("_&%#")
 _TEXT_ESCAPES = {"\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "%": r"\%", "#": r"\#",
                  "_": r"\_", "^": r"\^{}", "~": r"\~{}"}
@@ -140,6 +142,7 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
         body = rf"\bm{{{body}}}"
     marks = ("" if row["complete"] else r"\dagger") + (r"\ddagger" if row["n_errors"] else "")
     marks += r"\S" if row.get("above_chance") is False else ""
+    marks += r"\P" if row.get("above_shuffled") is False else ""
     return f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
 
 
@@ -227,6 +230,8 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
         )
     if (evaluated["above_chance"] == False).any():  # noqa: E712  (None: not tested)
         notes.append(CHANCE_NOTE)
+    if (evaluated["above_shuffled"] == False).any():  # noqa: E712
+        notes.append(SHUFFLED_NOTE)
     if evaluated["n_stand_in"].sum():
         notes.append(STAND_IN_NOTE)
     if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():

@@ -52,7 +52,8 @@ def seed_frame(frames: dict[int, pd.DataFrame]) -> pd.DataFrame:
     out["status"] = out["status"].where(out["n_seeds"].isna(), STATUS_EVALUATED)
     out["complete"] = out["complete"].fillna(True).astype(bool)
     out["n_errors"] = out["n_errors"].fillna(0)
-    out["above_chance"], out["p_vs_random"] = None, float("nan")  # a per-seed test; not pooled here
+    out["above_chance"], out["p_vs_random"] = None, float("nan")  # per-seed tests; not pooled here
+    out["above_shuffled"], out["p_vs_shuffled"] = None, float("nan")
     return out.drop(columns="train_seed")
 
 

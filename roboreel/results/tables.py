@@ -8,7 +8,10 @@ of its own. Cells are ``evaluated`` (records exist), ``not_applicable`` (the pol
 A cell is complete only with exactly its expected runs, each holding its expected
 rollouts (``incomplete`` says why not). Every non-reference cell is compared with the
 random row of its label rollout by rollout (the same bank entries): ``p_vs_random`` is the
-one-sided exact McNemar p-value and ``above_chance`` whether it is below 5 %. The frame
+one-sided exact McNemar p-value and ``above_chance`` whether it is below 5 %. Where the
+label has a shuffled-demo twin (``ND`` and ``ND-shuffled``), each learned cell is tested
+against its own shuffled cell the same way (``p_vs_shuffled``, ``above_shuffled``): a row
+not above it has not been shown to learn from the video (each task has its own scene). The frame
 refuses what it cannot vouch for (``RecordError``): one cell's records made with
 different config hashes or on different simulation backends, and a policy folder with no
 metadata saying its family.
@@ -48,6 +51,8 @@ STAT_COLUMNS = (
     "incomplete",
     "p_vs_random",
     "above_chance",
+    "p_vs_shuffled",
+    "above_shuffled",
     "n_stand_in",
     "robot_visuals",
     "criterion",
@@ -58,6 +63,7 @@ STAT_COLUMNS = (
     "not_run",
 )
 CHANCE_POLICY, ALPHA = "random", 0.05
+SHUFFLED = "-shuffled"  # the label of a run's shuffled-demo ablation: ND -> ND-shuffled
 
 
 def split_label(label: str) -> tuple[str, str]:
@@ -183,6 +189,14 @@ def _chance(row: dict, cell: pd.DataFrame, chance: pd.DataFrame, expected_runs: 
     return {"p_vs_random": test.p_value, "above_chance": bool(test.p_value < ALPHA)}
 
 
+def _watched(row: dict, cell: pd.DataFrame, shuffled: pd.DataFrame, expected_runs: int) -> dict:
+    """The cell against its own shuffled-demo cell on the same starts (reference rows are not tested)."""
+    if row["family"] == "reference" or cell.empty or shuffled.empty:
+        return {"p_vs_shuffled": math.nan, "above_shuffled": None}
+    test = paired_test(cell[cell["run"] < expected_runs], shuffled[shuffled["run"] < expected_runs])
+    return {"p_vs_shuffled": test.p_value, "above_shuffled": bool(test.p_value < ALPHA)}
+
+
 def _order_columns(frame: pd.DataFrame, expected_runs: int) -> pd.DataFrame:
     runs = {int(c[3:]) for c in frame.columns if c.startswith("run") and c[3:].isdigit()}
     run_columns = [f"run{k}" for k in sorted(runs | set(range(expected_runs)))]
@@ -213,6 +227,7 @@ def build_table_frame(
         The frame, with the columns written to ``table.csv``.
     """
     results_dir = Path(results_dir)
+    ablations = records[records["label"].isin([label + SHUFFLED for label in labels])]
     records = with_reused_cells(records, results_dir, labels, conf_dirs)
     records = records[records["label"].isin(labels)]
     tasks = _task_names(results_dir, labels, records)
@@ -222,15 +237,17 @@ def build_table_frame(
     for label in labels:
         in_label = records[records["label"] == label]
         chance = in_label[in_label["policy"] == CHANCE_POLICY]
+        twin = ablations[ablations["label"] == label + SHUFFLED]
         for name in _policy_names(results_dir / label, in_label):
-            of_policy = in_label[in_label["policy"] == name]
+            of_policy, shuffled = in_label[in_label["policy"] == name], twin[twin["policy"] == name]
             source = _one(of_policy, "reused_from") if "reused_from" in of_policy else None
             meta = _policy_meta(results_dir / (source or label), name, conf_dirs, of_policy)
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]
                 row = _cell_row(label, meta, task, cell, expected_runs, expected_rollouts)
                 row["not_run"] = not_run.get((label, name, task))
-                rows.append({**row, **_chance(row, cell, chance[chance["task"] == task], expected_runs)})
+                rows.append({**row, **_chance(row, cell, chance[chance["task"] == task], expected_runs),
+                             **_watched(row, cell, shuffled[shuffled["task"] == task], expected_runs)})
     frame = pd.DataFrame(rows)
     if frame.empty:
         return _order_columns(frame, expected_runs)
@@ -299,7 +316,8 @@ def cell_text(row: pd.Series) -> str:
     text = format_mean_sem(row["mean"], row["sem"])
     text += "" if row["complete"] else " †"
     text += " ‡" if row["n_errors"] else ""
-    return text + (" §" if row.get("above_chance") is False else "")
+    text += " §" if row.get("above_chance") is False else ""
+    return text + (" ¶" if row.get("above_shuffled") is False else "")
 
 
 def _column_names(frame: pd.DataFrame) -> pd.Series:
@@ -336,6 +354,9 @@ def format_table_text(df: pd.DataFrame) -> str:
         lines.append(f"† incomplete: {row['display_name']} {row['task']}: {row['incomplete']}")
     if (evaluated["above_chance"] == False).any():  # noqa: E712  (None: not tested)
         lines.append("§ not above the random policy on the same bank entries (one-sided exact McNemar, p >= 0.05)")
+    if (evaluated["above_shuffled"] == False).any():  # noqa: E712
+        lines.append("¶ not above its own shuffled-demo run on the same bank entries (the same test): "
+                     "not shown to learn from the video")
     for _, row in frame[frame["not_run"].notna()].iterrows():
         lines.append(f"-- not run: {row['display_name']} {row['task']}: {row['not_run']}")
     if frame["n_errors"].fillna(0).sum():

@@ -35,6 +35,10 @@ def _failure_files(results_dir: Path, labels) -> list[Path]:
     return [p for root in seed_roots(results_dir).values() for p in failure_files(root, labels)]
 
 
+def _listed(failures) -> str:
+    return "\n".join(f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in failures)
+
+
 class AggregateTables(Callback):
     """Writes table.csv / table.tex / the chart of the swept suite, and prints the table."""
 
@@ -75,11 +79,9 @@ class AggregateTables(Callback):
         failed = [read_failure(p) for p, st in stamps.items() if self._standing.get(p) != st]
         if earlier:
             print(f"\n[roboreel] {len(earlier)} cell run{'s' if len(earlier) != 1 else ''} of the table failed in an "
-                  "earlier sweep and were not run by this one (footnoted in the table):\n"
-                  + "\n".join(f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in earlier))
+                  "earlier sweep and were not run by this one (footnoted in the table):\n" + _listed(earlier))
         if failed:
-            lines = [f"  {f.label} {f.policy} {f.task} run {f.run}: {f.reason}" for f in failed]
             raise SweepFailed(f"{len(failed)} job{'s' if len(failed) != 1 else ''} of the sweep failed (their cells "
                               "are footnoted in the table; the errors and tracebacks are in "
                               f"<results_dir>/<label>/<policy>/<task>/run<K>.failed.json; rerun the sweep "
-                              "after fixing them: finished rollouts are kept):\n" + "\n".join(lines))
+                              "after fixing them: finished rollouts are kept):\n" + _listed(failed))

@@ -181,20 +181,13 @@ def _cell_row(
     return row
 
 
-def _chance(row: dict, cell: pd.DataFrame, chance: pd.DataFrame, expected_runs: int) -> dict:
-    """The cell against the random row on the same starts (reference rows are not tested)."""
-    if row["family"] == "reference" or cell.empty or chance.empty:
-        return {"p_vs_random": math.nan, "above_chance": None}
-    test = paired_test(cell[cell["run"] < expected_runs], chance[chance["run"] < expected_runs])
-    return {"p_vs_random": test.p_value, "above_chance": bool(test.p_value < ALPHA)}
-
-
-def _watched(row: dict, cell: pd.DataFrame, shuffled: pd.DataFrame, expected_runs: int) -> dict:
-    """The cell against its own shuffled-demo cell on the same starts (reference rows are not tested)."""
-    if row["family"] == "reference" or cell.empty or shuffled.empty:
-        return {"p_vs_shuffled": math.nan, "above_shuffled": None}
-    test = paired_test(cell[cell["run"] < expected_runs], shuffled[shuffled["run"] < expected_runs])
-    return {"p_vs_shuffled": test.p_value, "above_shuffled": bool(test.p_value < ALPHA)}
+def _versus(row: dict, cell: pd.DataFrame, other: pd.DataFrame, expected_runs: int, p_key: str, above_key: str) -> dict:
+    """The cell against another cell on the same starts (the random row's, or its own shuffled-demo
+    run's): the one-sided exact p-value and whether it is below 5 %. Reference rows are not tested."""
+    if row["family"] == "reference" or cell.empty or other.empty:
+        return {p_key: math.nan, above_key: None}
+    test = paired_test(cell[cell["run"] < expected_runs], other[other["run"] < expected_runs])
+    return {p_key: test.p_value, above_key: bool(test.p_value < ALPHA)}
 
 
 def _order_columns(frame: pd.DataFrame, expected_runs: int) -> pd.DataFrame:
@@ -246,8 +239,10 @@ def build_table_frame(
                 cell = of_policy[of_policy["task"] == task]
                 row = _cell_row(label, meta, task, cell, expected_runs, expected_rollouts)
                 row["not_run"] = not_run.get((label, name, task))
-                rows.append({**row, **_chance(row, cell, chance[chance["task"] == task], expected_runs),
-                             **_watched(row, cell, shuffled[shuffled["task"] == task], expected_runs)})
+                rows.append({**row, **_versus(row, cell, chance[chance["task"] == task], expected_runs,
+                                              "p_vs_random", "above_chance"),
+                             **_versus(row, cell, shuffled[shuffled["task"] == task], expected_runs,
+                                       "p_vs_shuffled", "above_shuffled")})
     frame = pd.DataFrame(rows)
     if frame.empty:
         return _order_columns(frame, expected_runs)

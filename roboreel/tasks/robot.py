@@ -117,8 +117,58 @@ class ForceFirstGraspCheck:
                      for found in pairs)
 
 
+class ParsedOnce:
+    """ManiSkill's agent loading, with the URDF parsed once a process instead of on every reconfigure.
+
+    An exact bank restore rebuilds the scene, and ManiSkill re-reads and re-parses the robot's
+    URDF into an articulation builder each time: about 40 % of a pick_cube restore on a CPU
+    (scripts/bench_runner.py, section 4). The builder is plain data (links, joints, shapes,
+    materials; SAPIEN's physical and render materials are not tied to a scene), so it is kept
+    and built into each new scene. Replays stay bit-identical
+    (tests/test_banks.py::test_a_robot_built_from_the_kept_urdf_replays_bit_identically).
+    ManiSkill's own loading still runs where its other branches apply (one robot per sub-scene,
+    several agents).
+    """
+
+    _builders: dict = {}
+
+    def _load_articulation(self, initial_pose=None):
+        if self.build_separate or self._agent_idx is not None or self.urdf_path is None:
+            return super()._load_articulation(initial_pose)
+        path = Path(self.urdf_path)
+        key = (type(self).__name__, str(path), path.stat().st_mtime_ns)
+        builder = ParsedOnce._builders.get(key)
+        if builder is None:
+            builder = ParsedOnce._builders[key] = self._parse_urdf()
+        builder.set_scene(self.scene)
+        builder.scene_idxs, builder.initial_pose = None, initial_pose  # build() fills both in
+        self.robot = builder.build()
+        self.robot_link_names = [link.name for link in self.robot.get_links()]
+
+    def _parse_urdf(self):
+        """ManiSkill's loader, set up as `BaseAgent._load_articulation` sets it up."""
+        loader = self.scene.create_urdf_loader()
+        loader.name, loader.fix_root_link = self.uid, self.fix_root_link
+        loader.load_multiple_collisions_from_file = self.load_multiple_collisions
+        loader.disable_self_collisions = self.disable_self_collisions
+        if self.urdf_config is not None:
+            config = sapien_utils.parse_urdf_config(self.urdf_config)
+            sapien_utils.check_urdf_config(config)
+            sapien_utils.apply_urdf_config(loader, config)
+        return loader.parse(str(self.urdf_path))["articulation_builders"][0]
+
+    @property
+    def _controller_configs(self):
+        # BaseAgent reads this property twice an init and Panda deep-copies ~12 modes each time:
+        # made once an agent (once a restore). Not shared between agents: ManiSkill pops keys
+        # from the dict it is given.
+        if "_configs_once" not in self.__dict__:
+            self._configs_once = super()._controller_configs
+        return self._configs_once
+
+
 @register_agent()
-class RoboReelPanda(ForceFirstGraspCheck, Panda):
+class RoboReelPanda(ParsedOnce, ForceFirstGraspCheck, Panda):
     """Franka Panda with ManiSkill's full visual meshes and the wrist camera mount."""
 
     uid = ROBOT_UIDS["original"]
@@ -126,7 +176,7 @@ class RoboReelPanda(ForceFirstGraspCheck, Panda):
 
 
 @register_agent()
-class RoboReelPandaLowPoly(ForceFirstGraspCheck, Panda):
+class RoboReelPandaLowPoly(ParsedOnce, ForceFirstGraspCheck, Panda):
     """Franka Panda rendered with its collision geometry as visuals (fast CPU rendering)."""
 
     uid = ROBOT_UIDS["lowpoly"]

@@ -10,7 +10,8 @@ tests), and written to results/bench/runner.txt with --out:
    the worker pool already started (a multirun starts it once) and from cold;
 3. peak resident memory of the parent and of each worker;
 4. the exact restore (reconfigure + set state) per rollout, before and after the
-   collector freeze the runner applies, as a share of a bare rollout;
+   collector freeze the runner applies, and with the robot's URDF parse kept (the runner's
+   agent) beside ManiSkill's loading that re-parses it, as a share of a bare rollout;
 5. whether restoring without the rebuild would replay exactly (it does not on every task);
 6. a process's first job beside its second: the objects left to the collector, whose full
    walk ends every restore (imports made after the job's gc freeze stay in it).
@@ -21,6 +22,7 @@ tests), and written to results/bench/runner.txt with --out:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import tempfile
 import time
@@ -65,14 +67,18 @@ def run_job(*overrides) -> tuple[float, list, float]:
         return elapsed, session.records.records, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
 
 
-def bare_loop(env, bank, rollouts: int) -> tuple[float, int]:
+def bare_loop(env, bank, rollouts: int, restores: list | None = None) -> tuple[float, int]:
+    """(seconds, steps) of `rollouts` random rollouts; each restore's seconds appended to `restores`."""
     from roboreel.banks import restore
 
     space, n_steps = env.action_space, 0
     t0 = time.perf_counter()
     for i in range(rollouts):
         entry = bank.entry(i)
+        t_restore = time.perf_counter()
         restore(env, entry)
+        if restores is not None:
+            restores.append(time.perf_counter() - t_restore)
         rng = np.random.default_rng(entry.seed)
         while True:
             action = rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0]
@@ -90,6 +96,33 @@ def restore_ms(env, bank, n: int = 20) -> float:
     for i in range(n):
         restore(env, bank.entry(i))
     return 1e3 * (time.perf_counter() - t0) / n
+
+
+@contextlib.contextmanager
+def maniskill_agent_loading(env):
+    """ManiSkill's own agent loading (the URDF re-parsed on every reconfigure) in place of the
+    runner's agent, which keeps the parse (roboreel.tasks.robot.ParsedOnce)."""
+    from mani_skill.agents.robots.panda.panda import Panda
+
+    agent = type(env.unwrapped.agent)
+    agent._load_articulation, agent._controller_configs = Panda._load_articulation, Panda._controller_configs
+    try:
+        yield
+    finally:
+        del agent._load_articulation, agent._controller_configs
+
+
+def restore_ms_paired(env, bank, blocks: int = 12) -> tuple[float, float]:
+    """Median ms a restore with the parse kept and with ManiSkill's loading, in alternating
+    blocks on the same env (this VM's speed drifts within minutes)."""
+    kept, parsed = [], []
+    for k in range(2 * blocks):
+        if k % 2 == (k // 2) % 2:
+            with maniskill_agent_loading(env):
+                parsed.append(restore_ms(env, bank, 8))
+        else:
+            kept.append(restore_ms(env, bank, 8))
+    return float(np.median(kept)), float(np.median(parsed))
 
 
 def replay_without_rebuild_is_exact(task: str, steps: int = 60) -> bool:
@@ -140,14 +173,17 @@ def section_overhead(args) -> tuple[list, list]:
     bank = build(cfg.bank, task="pick_cube", distract=False)
     env = build_env(cfg, ())
     bare_loop(env, bank, 1)  # warm-up
-    unfrozen = restore_ms(env, bank)
+    with maniskill_agent_loading(env):
+        unfrozen = restore_ms(env, bank)
     env.close()
     del env
     freeze_gc()
     env = build_env(cfg, ())
-    frozen = restore_ms(env, bank)
+    frozen, frozen_parsed = restore_ms_paired(env, bank)
     env.close()
     del env
+
+    in_loop: list = []  # the bare loop's own restores, timed in its rollouts
 
     def bare(n: int) -> tuple[float, int]:
         # Built as the runner builds its env (after the same freeze) and closed after: an env built
@@ -156,7 +192,7 @@ def section_overhead(args) -> tuple[list, list]:
         freeze_gc()
         env = build_env(cfg, ())
         try:
-            return bare_loop(env, bank, n)
+            return bare_loop(env, bank, n, in_loop)
         finally:
             env.close()
 
@@ -189,8 +225,12 @@ def section_overhead(args) -> tuple[list, list]:
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':34s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is':34s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
-            f"{'  after gc.freeze (the runner)':34s}{frozen:10.1f}{100 * frozen / 1e3 / per:21.1f}%   (target <= 5%)",
-            f"  (a bare rollout here: {1e3 * per:.0f} ms, its restore included)"]
+            f"{'  after gc.freeze':34s}{frozen_parsed:10.1f}{100 * frozen_parsed / 1e3 / per:21.1f}%",
+            f"{'  + the URDF parse kept (runner)':34s}{frozen:10.1f}{100 * frozen / 1e3 / per:21.1f}%   (target <= 5%)",
+            f"{'  in the bare loop of section 1':34s}{1e3 * np.mean(in_loop):10.1f}"
+            f"{100 * np.mean(in_loop) / per:21.1f}%   (the same rollouts' own restores)",
+            f"  (a bare rollout here: {1e3 * per:.0f} ms, its restore included; the rows above "
+            "are timed apart from it, the last one within it)"]
     return one, four
 
 

@@ -98,6 +98,40 @@ def test_replay_is_exact_across_processes(tmp_path):
     assert np.array_equal(outs[0], outs[1])
 
 
+def test_a_robot_built_from_the_kept_urdf_replays_bit_identically(monkeypatch):
+    """The Panda built from the builder kept since the first parse (roboreel.tasks.robot.ParsedOnce)
+    and one loaded by ManiSkill's own code (re-parsed for this restore) end the oracle's grasp and
+    lift in the same state (the fingers' friction comes from the parse), after another entry's
+    restore in between."""
+    from mani_skill.agents.robots.panda.panda import Panda
+
+    from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
+    from roboreel.protocol.simenvs import state_sha256
+    from roboreel.tasks import make_env
+    from roboreel.tasks.robot import ParsedOnce
+
+    env, bank = make_env("pick_cube"), EvaluationBank("pick_cube", False)
+    planner = None
+
+    def solve() -> str:
+        nonlocal planner
+        restore(env, bank.entry(5))
+        planner = planner or PandaPlanner(env.unwrapped)
+        assert run_solver(env, SOLVERS.get("pick_cube"), planner)["success"]
+        state = state_sha256(env.unwrapped.get_state_dict())
+        restore(env, bank.entry(6))
+        return state
+
+    kept, agent = solve(), type(env.unwrapped.agent)
+    assert issubclass(agent, ParsedOnce) and ParsedOnce._builders, "the parse was not kept"
+    with monkeypatch.context() as m:
+        m.setattr(agent, "_load_articulation", Panda._load_articulation)
+        m.setattr(agent, "_controller_configs", Panda._controller_configs)
+        parsed = solve()
+    assert solve() == kept == parsed
+    env.close()
+
+
 def test_restore_reproduces_the_recorded_state():
     from roboreel.tasks import make_env
 

@@ -86,11 +86,13 @@ def build_env(cfg: DictConfig, cameras, **overrides):
     """The task's env as the config describes it (one CPU sub-env unless overridden)."""
     assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
     env_kwargs = OmegaConf.to_container(cfg.task.env_kwargs, resolve=True)
-    if saved_videos(cfg) and not cameras:
+    filmed = saved_videos(cfg) > 0
+    if filmed and not cameras:
         # A policy that reads no image is filmed by the render camera: small, not ManiSkill's 512 px.
         from roboreel.protocol.videos import render_camera_size
 
         env_kwargs["human_render_camera_configs"] = render_camera_size(cfg.env.camera_width, cfg.env.camera_height)
+    overrides.setdefault("render", bool(cameras) or filmed)
     return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
                  max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
                  env_kwargs=env_kwargs, assets=assets, **overrides)

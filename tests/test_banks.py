@@ -132,6 +132,36 @@ def test_a_robot_built_from_the_kept_urdf_replays_bit_identically(monkeypatch):
     env.close()
 
 
+def test_an_env_built_without_rendering_replays_as_a_rendered_one():
+    """Envs with no camera and no video are built without SAPIEN's render system (faster rebuilds):
+    the physics must not notice. The same 60 actions from the same entry, rendered and not."""
+    from roboreel.protocol.simenvs import state_sha256
+    from roboreel.tasks import make_env
+
+    bank, finals = EvaluationBank("bowl_in_plate", True), []
+    for render in (True, False):
+        env = make_env("bowl_in_plate", distract=True, render=render)
+        assert env.unwrapped.scene.can_render() is render
+        restore(env, bank.entry(2))
+        for a in np.random.default_rng(1).uniform(env.action_space.low, env.action_space.high, (60, 8)):
+            env.step(a.astype(np.float32))
+        finals.append(state_sha256(env.unwrapped.get_state_dict()))
+        env.close()
+    assert finals[0] == finals[1]
+
+
+def test_a_rendered_env_after_an_unrendered_one_in_a_fresh_process():
+    """SAPIEN makes its one renderer on the device of whatever needs it first: an unrendered env
+    made first must not leave it on a device ManiSkill's rendered envs then refuse."""
+    code = ("from roboreel.tasks import make_env\n"
+            "make_env('pick_cube').reset(seed=0)\n"
+            "obs, _ = make_env('pick_cube', cameras=['front'], camera_width=32, camera_height=32).reset(seed=0)\n"
+            "print(float(obs['sensor_data']['front_camera']['rgb'].float().std()))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert float(proc.stdout.split()[-1]) > 1.0  # an image, not a blank
+
+
 def test_restore_reproduces_the_recorded_state():
     from roboreel.tasks import make_env
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 
@@ -11,6 +12,23 @@ from roboreel.tasks.base import TASKS
 from roboreel.tasks.robot import ROBOT_UIDS
 
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
+
+
+@functools.cache
+def hold_renderer(sim_backend: str):
+    """Make SAPIEN's renderer on ManiSkill's render device, and keep it for the process.
+
+    SAPIEN keeps one renderer a process, made on the device of whatever first needs it, and
+    refuses a render system on any other. An unrendered env still makes render materials (URDF
+    visuals, asset colours); made first, they would pick SAPIEN's default device (here
+    "pci:0000:00:00.0", not the "cpu" ManiSkill asks for) and every rendered env made later in
+    the process would fail. Made here first, on the device ManiSkill renders on, it is shared.
+    """
+    import sapien
+    from mani_skill.envs.utils.system.backend import parse_sim_and_render_backend
+
+    device = parse_sim_and_render_backend(sim_backend, "gpu").render_device
+    return sapien.render.RenderSystem(device) if device is not None else None
 
 
 def resolve_robot_visuals(robot_visuals: str) -> str:
@@ -54,6 +72,7 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
     if assets:
         kwargs["assets"] = assets
     if not (bool(cameras) if render is None else render):
+        hold_renderer(sim_backend)
         kwargs["render_backend"] = "none"  # else ManiSkill's default: CUDA where there is one
     return gym.make(
         cls.ENV_ID,

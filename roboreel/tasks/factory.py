@@ -28,7 +28,10 @@ def hold_renderer(sim_backend: str):
     from mani_skill.envs.utils.system.backend import parse_sim_and_render_backend
 
     device = parse_sim_and_render_backend(sim_backend, "gpu").render_device
-    return sapien.render.RenderSystem(device) if device is not None else None
+    try:
+        return sapien.render.RenderSystem(device) if device is not None else None
+    except RuntimeError:  # no renderer on this machine: unrendered envs still work, rendered ones say why
+        return None
 
 
 def resolve_robot_visuals(robot_visuals: str) -> str:

@@ -9,12 +9,15 @@ tests), and written to results/bench/runner.txt with --out:
    state-only policy and a two-camera one (random actions, front + hand rendered), with
    the worker pool already started (a multirun starts it once) and from cold;
 3. peak resident memory of the parent and of each worker;
-4. the exact restore (reconfigure + set state) per rollout, before and after the
-   collector freeze the runner applies, and with the robot's URDF parse kept (the runner's
-   agent) beside ManiSkill's loading that re-parses it, as a share of a bare rollout;
+4. the exact restore (reconfigure + set state) per rollout, as a share of a bare rollout: as
+   ManiSkill does it, after the collector freeze the runner applies, with the robot's URDF
+   parse kept (the runner's agent) beside ManiSkill's loading that re-parses it (alternating
+   blocks), and without a render system (the runner's env for a policy reading no camera);
 5. whether restoring without the rebuild would replay exactly (it does not on every task);
 6. a process's first job beside its second: the objects left to the collector, whose full
-   walk ends every restore (imports made after the job's gc freeze stay in it).
+   walk ends every restore (imports made after the job's gc freeze stay in it);
+7. an env step timed alone, back to back and with a busy-wait between steps: what any pause
+   between steps (the runner's own loop is one) costs the step on this machine.
 
     python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
@@ -87,6 +90,45 @@ def bare_loop(env, bank, rollouts: int, restores: list | None = None) -> tuple[f
             if terminated or truncated:
                 break
     return time.perf_counter() - t0, n_steps
+
+
+def stepped_us(env, bank, rollouts: int, pause_us: float) -> float:
+    """Mean us of an env step alone over random rollouts, with a busy-wait of `pause_us` between steps."""
+    from roboreel.banks import restore
+
+    space, spent, n = env.action_space, 0.0, 0
+    for i in range(rollouts):
+        restore(env, bank.entry(i))
+        rng = np.random.default_rng(i)
+        for _ in range(280):
+            action = rng.uniform(space.low, space.high).astype(np.float32)
+            t0 = time.perf_counter()
+            env.step(action)
+            t1 = time.perf_counter()
+            spent, n = spent + t1 - t0, n + 1
+            while time.perf_counter() - t1 < pause_us * 1e-6:
+                pass
+    return 1e6 * spent / n
+
+
+def section_pause(args) -> list:
+    """What a pause between env steps does to the steps themselves (no work is done in it)."""
+    from roboreel.protocol.worker import build, build_env, freeze_gc
+
+    cfg = compose(*FAST, "policy=random", "task.max_episode_steps=10000")
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    freeze_gc()
+    env = build_env(cfg, ())
+    times: dict[float, list] = {0.0: [], 60.0: []}
+    for k in range(12):
+        pause = (0.0, 60.0)[(k + k // 2) % 2]
+        times[pause].append(stepped_us(env, bank, 2, pause))
+    env.close()
+    back, paused = np.median(times[0.0]), np.median(times[60.0])
+    return ["", "7. an env step alone (us, median of 6 blocks of 2 x 280 random steps), back to back vs with a 60 us "
+            "busy-wait between steps",
+            f"  back to back {back:.0f}; with the pause {paused:.0f}: ratio {paused / back:.3f} (the runner's loop puts "
+            "its own ~30 us between steps)"]
 
 
 def restore_ms(env, bank, n: int = 20) -> float:
@@ -171,15 +213,18 @@ def section_overhead(args) -> tuple[list, list]:
 
     cfg = compose(*FAST, "policy=random", f"task.max_episode_steps={args.steps}")
     bank = build(cfg.bank, task="pick_cube", distract=False)
-    env = build_env(cfg, ())
+    env = build_env(cfg, (), render=True)  # ManiSkill's default: a render system in every scene
     bare_loop(env, bank, 1)  # warm-up
     with maniskill_agent_loading(env):
         unfrozen = restore_ms(env, bank)
     env.close()
     del env
     freeze_gc()
-    env = build_env(cfg, ())
+    env = build_env(cfg, (), render=True)
     frozen, frozen_parsed = restore_ms_paired(env, bank)
+    env.close()
+    env = build_env(cfg, ())  # the runner's env for a state-only policy: no render system
+    unrendered = restore_ms(env, bank)
     env.close()
     del env
 
@@ -223,11 +268,13 @@ def section_overhead(args) -> tuple[list, list]:
            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
-            f"{'':34s}{'ms':>10s}{'% of a bare rollout':>22s}",
-            f"{'  ManiSkill as it is':34s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
-            f"{'  after gc.freeze':34s}{frozen_parsed:10.1f}{100 * frozen_parsed / 1e3 / per:21.1f}%",
-            f"{'  + the URDF parse kept (runner)':34s}{frozen:10.1f}{100 * frozen / 1e3 / per:21.1f}%   (target <= 5%)",
-            f"{'  in the bare loop of section 1':34s}{1e3 * np.mean(in_loop):10.1f}"
+            f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
+            f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
+            f"{'  after gc.freeze':40s}{frozen_parsed:10.1f}{100 * frozen_parsed / 1e3 / per:21.1f}%",
+            f"{'  + the URDF parse kept':40s}{frozen:10.1f}{100 * frozen / 1e3 / per:21.1f}%",
+            f"{'  + no render system (runner, no camera)':40s}{unrendered:10.1f}"
+            f"{100 * unrendered / 1e3 / per:21.1f}%   (target <= 5%)",
+            f"{'  in the bare loop of section 1':40s}{1e3 * np.mean(in_loop):10.1f}"
             f"{100 * np.mean(in_loop) / per:21.1f}%   (the same rollouts' own restores)",
             f"  (a bare rollout here: {1e3 * per:.0f} ms, its restore included; the rows above "
             "are timed apart from it, the last one within it)"]
@@ -308,8 +355,8 @@ def main() -> None:
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
     ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
-    ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob",
-                    help="comma list of overhead, workers, rebuild, firstjob")
+    ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob,pause",
+                    help="comma list of overhead, workers, rebuild, firstjob, pause")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     todo = set(args.sections.split(","))
@@ -325,6 +372,8 @@ def main() -> None:
             out.append(f"  {task:16s}{'exact' if replay_without_rebuild_is_exact(task) else 'NOT exact: the rebuild stays'}")
     if "firstjob" in todo:
         out += section_first_job(args)
+    if "pause" in todo:
+        out += section_pause(args)
     text = "\n".join(out)
     print(text)
     if args.out:

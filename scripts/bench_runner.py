@@ -119,16 +119,18 @@ def section_pause(args) -> list:
     bank = build(cfg.bank, task="pick_cube", distract=False)
     freeze_gc()
     env = build_env(cfg, ())
-    times: dict[float, list] = {0.0: [], 60.0: []}
-    for k in range(12):
-        pause = (0.0, 60.0)[(k + k // 2) % 2]
-        times[pause].append(stepped_us(env, bank, 2, pause))
+    pauses = (0.0, 10.0, 30.0, 60.0)
+    times: dict[float, list] = {p: [] for p in pauses}
+    for k in range(6):  # rotating order: this VM's speed drifts
+        for p in pauses[k % 4:] + pauses[: k % 4]:
+            times[p].append(stepped_us(env, bank, 2, p))
     env.close()
-    back, paused = np.median(times[0.0]), np.median(times[60.0])
-    return ["", "7. an env step alone (us, median of 6 blocks of 2 x 280 random steps), back to back vs with a 60 us "
-            "busy-wait between steps",
-            f"  back to back {back:.0f}; with the pause {paused:.0f}: ratio {paused / back:.3f} (the runner's loop puts "
-            "its own ~30 us between steps)"]
+    back = np.median(times[0.0])
+    cells = "; ".join(f"{p:.0f} us pause: {np.median(times[p]):.0f} ({np.median(times[p]) / back:.3f}x)" for p in pauses[1:])
+    return ["", "7. an env step alone (us, median of 6 blocks of 2 x 280 random pick_cube steps), back to back and with a "
+            "busy-wait between steps that does no work",
+            f"  back to back: {back:.0f}; {cells}",
+            "  (the runner's own loop puts ~25-40 us between steps for a policy answering one action at a time)"]
 
 
 def restore_ms(env, bank, n: int = 20) -> float:

@@ -152,14 +152,22 @@ def test_an_env_built_without_rendering_replays_as_a_rendered_one():
 
 def test_a_rendered_env_after_an_unrendered_one_in_a_fresh_process():
     """SAPIEN makes its one renderer on the device of whatever needs it first: an unrendered env
-    made first must not leave it on a device ManiSkill's rendered envs then refuse."""
-    code = ("from roboreel.tasks import make_env\n"
+    made first must not leave it on a device ManiSkill's rendered envs then refuse. And the robot
+    parsed by the unrendered env renders as one parsed by a rendered env (the same image)."""
+    code = ("import numpy as np\n"
+            "from roboreel.tasks import make_env\n"
+            "from roboreel.tasks.robot import ParsedOnce\n"
             "make_env('pick_cube').reset(seed=0)\n"
-            "obs, _ = make_env('pick_cube', cameras=['front'], camera_width=32, camera_height=32).reset(seed=0)\n"
-            "print(float(obs['sensor_data']['front_camera']['rgb'].float().std()))")
+            "def image():\n"
+            "    obs, _ = make_env('pick_cube', cameras=['front'], camera_width=48, camera_height=48).reset(seed=0)\n"
+            "    return obs['sensor_data']['front_camera']['rgb'][0].numpy()\n"
+            "kept = image()\n"
+            "ParsedOnce._builders.clear()\n"
+            "print(kept.astype(float).std(), np.array_equal(kept, image()))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert float(proc.stdout.split()[-1]) > 1.0  # an image, not a blank
+    std, same = proc.stdout.split()[-2:]
+    assert float(std) > 1.0 and same == "True"  # an image, not a blank; the robot drawn the same
 
 
 def test_restore_reproduces_the_recorded_state():

@@ -141,6 +141,35 @@ def test_two_sub_env_loop_matches_one_env(two_envs):
             single[s].action_sha256, single[s].final_state_sha256, single[s].steps)
 
 
+def test_chunks_in_any_layout_execute_and_hash_as_plain_float32(two_envs):
+    """The loop hashes each action row in place and hands it to the env as it is: a chunk that is
+    Fortran-ordered, read-only, float64 or a nested list is made a plain float32 array first, so
+    the actions, their digest and the final state are those of the plain chunk."""
+    from roboreel.policies.reference import RandomPolicy
+
+    class Layout(RandomPolicy):
+        def __init__(self, form):
+            super().__init__(chunk=5)
+            self.form = form
+
+        def act(self, obs):
+            chunk = super().act(obs)
+            if self.form == "fortran":
+                return np.asfortranarray(chunk)
+            if self.form == "readonly":
+                chunk.flags.writeable = False
+            return chunk.astype(np.float64) if self.form == "float64" else chunk.tolist() if self.form == "list" else chunk
+
+    envs, bank, _ = two_envs
+    specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
+    outs = {form: _loop(envs, PerEnvPolicy(Layout(form)), bank, dict.fromkeys(range(2)), specs)
+            for form in ("plain", "fortran", "readonly", "float64", "list")}
+    for form, out in outs.items():
+        for s in specs:
+            assert (out[s].action_sha256, out[s].final_state_sha256, out[s].steps) == (
+                outs["plain"][s].action_sha256, outs["plain"][s].final_state_sha256, 30), form
+
+
 def test_a_bad_chunk_fails_only_its_rollouts(compose, two_envs, tmp_path):
     from tests.policies import FlakyBatchPolicy, ShortBatchPolicy
 

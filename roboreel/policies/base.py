@@ -200,9 +200,9 @@ class PerEnvPolicy(Policy):
             self.copies[int(i)].reset(ep)
 
     def act(self, obs: dict, env_idx):
+        if len(env_idx) == 1:  # one sub-env (the serial and workers executors), as a list: nothing to split
+            return [_chunk(self.copies[int(env_idx[0])].act(_row(obs, 0) if obs else {}))]
         chunks = [_chunk(self.copies[int(i)].act(_row(obs, b))) for b, i in enumerate(env_idx)]
-        if len(chunks) == 1:
-            return chunks[0][None]
         if len({c.shape for c in chunks}) == 1:
             return np.stack(chunks)
         return chunks

@@ -24,7 +24,7 @@ import torch
 from omegaconf import DictConfig
 
 from roboreel.banks.bank import BankEntry
-from roboreel.policies.base import EnvSpec
+from roboreel.policies.base import ACTION_DIM, EnvSpec
 from roboreel.protocol.identity import suite_distract
 from roboreel.protocol.simenvs import object_poses, progress_of, state_sha256
 from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
@@ -83,6 +83,7 @@ class GPUEnvs:
         self.u = self.env.unwrapped
         self._obs, self._info = None, {}
         self._final: dict[int, tuple[bool, dict]] = {}
+        self._held = np.zeros((self.num_envs, ACTION_DIM), dtype=np.float32)  # a masked sub-env holds its last action
 
     def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
         space = self.env.unwrapped.single_action_space
@@ -142,10 +143,13 @@ class GPUEnvs:
         out[:, PROPRIO_LAYOUT["tcp_lin_vel"]] = agent.tcp.linear_velocity[idx].cpu().numpy()
         return out
 
-    def step(self, actions: np.ndarray, active: Sequence[int]) -> dict:
-        """Step every sub-env (masked ones hold their last action); results for the active ones."""
+    def step(self, actions: dict[int, np.ndarray]) -> dict:
+        """Step every sub-env (the ones not given hold their last action); results for the given ones."""
+        active = list(actions)
+        for i, action in actions.items():
+            self._held[i] = action
         try:
-            self._obs, _, terminated, truncated, self._info = self.env.step(torch.as_tensor(actions, device=self.u.device))
+            self._obs, _, terminated, truncated, self._info = self.env.step(torch.as_tensor(self._held, device=self.u.device))
         except Exception as exc:  # noqa: BLE001  (one simulator for all: every active rollout fails)
             return {i: exc for i in active}
         success = self._info["success"].cpu().numpy()

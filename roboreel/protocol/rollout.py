@@ -9,12 +9,19 @@ chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_e
 `NotAttempted` (no VLM endpoint, say) ends the job instead: it is no rollout's result.
 
 Kept thin on purpose (the runner's overhead over a bare ManiSkill loop is benchmarked):
-observations are assembled only as the policy declares them.
+observations are assembled only as the policy declares them, and the work between two env
+steps is as little as it can be. A ManiSkill CPU step runs through megabytes of PhysX and
+torch and leaves the caches cold (measured here: a numpy call right after a step costs 10-20x
+what it costs warm, as after an 8 MB sweep), so each numpy or torch call per step, however
+cheap alone, costs tens of microseconds, and what the loop touches is evicted from the next
+step's working set in turn. Per step the loop pops one action row, hashes it in place and
+hands it to the env; a chunk is checked once, when it arrives.
 """
 
 from __future__ import annotations
 
 import hashlib
+import math
 import time
 import traceback
 from collections import deque
@@ -63,6 +70,19 @@ def error_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc} | " + "".join(tb).strip().splitlines()[-1][:300]
 
 
+_F32 = np.dtype(np.float32)
+
+
+def _as_rows(c) -> np.ndarray:
+    """A chunk as a writable C-contiguous float32 array: its rows are hashed in place and handed to
+    the env as they are (torch.from_numpy shares them). Already so, it is not touched."""
+    if type(c) is np.ndarray and c.dtype is _F32:
+        flags = c.flags
+        if flags.c_contiguous and flags.writeable:
+            return c
+    return np.array(c, dtype=np.float32, order="C")
+
+
 def split_chunks(chunks, n: int) -> list:
     """The policy's answer as n (T_i, 8) arrays; a wrong batch size fails for the whole call.
 
@@ -70,9 +90,9 @@ def split_chunks(chunks, n: int) -> list:
     becomes a `policy_error`; the others go on).
     """
     if isinstance(chunks, list | tuple):
-        arrs = [c if isinstance(c, BaseException) else np.asarray(c, dtype=np.float32) for c in chunks]
+        arrs = [c if isinstance(c, BaseException) else _as_rows(c) for c in chunks]
     else:
-        arr = np.asarray(chunks, dtype=np.float32)
+        arr = _as_rows(chunks)
         if arr.ndim != 3:
             raise ValueError(f"policy returned actions of shape {arr.shape}; (B, T, 8) chunks expected for B={n} sub-envs")
         arrs = list(arr)
@@ -85,7 +105,10 @@ def chunk_problem(chunk: np.ndarray) -> str | None:
     """Why one sub-env's chunk cannot be executed, or None."""
     if chunk.ndim != 2 or chunk.shape[0] < 1 or chunk.shape[1] != ACTION_DIM:
         return f"policy returned a chunk of shape {chunk.shape} for this sub-env ((T, 8) with T >= 1 expected)"
-    if not np.isfinite(chunk).all():
+    # A short chunk is checked in Python: one tolist() where isfinite + all is two ufunc calls, each
+    # some 30 us right after an env step (cold caches); a long one, rarer, in numpy.
+    finite = all(map(math.isfinite, chunk.ravel().tolist())) if chunk.size <= 256 else np.isfinite(chunk).all()
+    if not finite:
         return "policy returned a non-finite action (NaN or inf) for this sub-env"
     return None
 
@@ -110,26 +133,34 @@ class RolloutLoop:
         self.envs, self.policy, self.entry, self.episode = envs, policy, entry, episode
         self.stop_on_success, self.refill, self.recorder = stop_on_success, refill, recorder
         self.wants = tuple(policy.observations)
-        self._actions = np.zeros((envs.num_envs, ACTION_DIM), dtype=np.float32)
+        self._proprio = "proprio" in self.wants  # the previous action is kept only for a policy reading it
+        self._index: dict[tuple, np.ndarray] = {}
 
     def run(self, specs: Iterable[RolloutSpec]) -> Iterator[tuple[RolloutSpec, Outcome]]:
         """Yield (spec, outcome) for each planned rollout as it finishes."""
         pending, slots = deque(specs), [None] * self.envs.num_envs
-        while pending or any(s is not None for s in slots):
-            free = [i for i, s in enumerate(slots) if s is None]
-            if pending and free and (self.refill or len(free) == len(slots)):
-                yield from self._start(slots, free[: len(pending)], pending)
-            yield from self._ask(slots)
-            yield from self._step(slots)
+        done = self._done = []  # what a phase finished, handed out before the next phase runs
+        while pending or slots.count(None) < len(slots):
+            for phase in (self._start, self._ask, self._step):
+                phase(slots, pending)
+                if done:  # out before anything can stop the job (NotAttempted): no record is lost
+                    yield from done
+                    done.clear()
 
-    def _start(self, slots, idx, pending) -> Iterator:
-        specs = [pending.popleft() for _ in idx]
+    def _start(self, slots, pending) -> None:
+        if not pending or None not in slots:
+            return
+        idx = [i for i, s in enumerate(slots) if s is None]
+        if not self.refill and len(idx) < len(slots):
+            return
+        specs = [pending.popleft() for _ in idx[: len(pending)]]
+        idx = idx[: len(specs)]
         try:
             self.envs.restore(idx, [self.entry(s.bank_entry) for s in specs])
         except Exception as exc:  # noqa: BLE001
             for i, s in zip(idx, specs, strict=True):
                 slots[i] = _Slot(s, np.zeros(ACTION_DIM, np.float32))
-                yield self._end(slots, i, "env_error", error_text(exc))
+                self._done.append(self._end(slots, i, "env_error", error_text(exc)))
             return
         for i, s in zip(idx, specs, strict=True):
             slots[i] = _Slot(s, self.envs.qpos_action(i))
@@ -137,32 +168,30 @@ class RolloutLoop:
             self.recorder.start(idx, [s.rollout for s in specs])
         episodes = [self.episode(s, i) for i, s in zip(idx, specs, strict=True)]  # a bad demo stops the job
         try:
-            self.policy.reset(episodes, np.asarray(idx))
+            self.policy.reset(episodes, self._env_idx(idx))
         except NotAttempted:  # nothing was attempted: the job stops, no record is written
             raise
         except Exception as exc:  # noqa: BLE001  (a crashed policy is a recorded failure)
             for i in idx:
-                yield self._end(slots, i, "policy_error", error_text(exc))
+                self._done.append(self._end(slots, i, "policy_error", error_text(exc)))
 
-    def _ask(self, slots) -> Iterator:
+    def _ask(self, slots, pending=None) -> None:
         need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
         if not need:
             return
-        prev = np.stack([slots[i].prev for i in need]) if "proprio" in self.wants else None
+        prev = np.stack([slots[i].prev for i in need]) if self._proprio else None
         t0 = time.perf_counter()
         try:
             obs = self.envs.observe(need, self.wants, prev)
         except Exception as exc:  # noqa: BLE001
-            for i in need:
-                yield self._end(slots, i, "env_error", error_text(exc))
+            self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in need)
             return
         try:
-            chunks = split_chunks(self.policy.act(obs, np.asarray(need)), len(need))
+            chunks = split_chunks(self.policy.act(obs, self._env_idx(need)), len(need))
         except NotAttempted:
             raise
         except Exception as exc:  # noqa: BLE001
-            for i in need:
-                yield self._end(slots, i, "policy_error", error_text(exc))
+            self._done.extend(self._end(slots, i, "policy_error", error_text(exc)) for i in need)
             return
         dt = time.perf_counter() - t0
         for i, chunk in zip(need, chunks, strict=True):
@@ -171,35 +200,46 @@ class RolloutLoop:
             if isinstance(chunk, NotAttempted):
                 raise chunk
             if isinstance(chunk, BaseException):
-                yield self._end(slots, i, "policy_error", error_text(chunk))
+                self._done.append(self._end(slots, i, "policy_error", error_text(chunk)))
                 continue
             problem = chunk_problem(chunk)
             if problem:
-                yield self._end(slots, i, "policy_error", f"ValueError: {problem}")
+                self._done.append(self._end(slots, i, "policy_error", f"ValueError: {problem}"))
             else:
                 slot.queue.extend(chunk)
 
-    def _step(self, slots) -> Iterator:
-        active = [i for i, s in enumerate(slots) if s is not None]
-        if not active:
+    def _env_idx(self, idx: list[int]) -> np.ndarray:
+        """`idx` as the policy's `env_idx` array: made once a subset, read-only (shared between calls)."""
+        key = tuple(idx)
+        arr = self._index.get(key)
+        if arr is None:
+            if len(self._index) > 256:  # many sub-envs finishing apart: subsets do not repeat much
+                self._index.clear()
+            arr = self._index[key] = np.asarray(idx)
+            arr.flags.writeable = False
+        return arr
+
+    def _step(self, slots, pending=None) -> None:
+        step = {i: s.queue.popleft() for i, s in enumerate(slots) if s is not None}
+        if not step:
             return
-        actions = self._actions
-        for i, s in enumerate(slots):  # a masked sub-env holds its last action (the GPU steps it)
-            actions[i] = s.queue.popleft() if s is not None else actions[i]
-        results = self.envs.step(actions, active)
+        results = self.envs.step(step)
         if self.recorder is not None:
-            self.recorder.capture([i for i in active if not isinstance(results[i], BaseException)])
-        for i in active:
+            self.recorder.capture([i for i in step if not isinstance(results[i], BaseException)])
+        for i, action in step.items():
             slot, res = slots[i], results[i]
             if isinstance(res, BaseException):
-                yield self._end(slots, i, "env_error", error_text(res))
+                self._done.append(self._end(slots, i, "env_error", error_text(res)))
                 continue
             success, terminated, truncated = res
-            slot.hasher.update(actions[i].tobytes())
-            slot.prev, slot.out.steps = actions[i].copy(), slot.out.steps + 1
-            slot.out.success_once |= success
+            slot.hasher.update(action)  # the row's float32 bytes (C-contiguous: split_chunks made it so)
+            if self._proprio:
+                slot.prev = action.copy()
+            out = slot.out
+            out.steps += 1
+            out.success_once |= success
             if (terminated and self.stop_on_success) or truncated:
-                yield self._end(slots, i, None, None)
+                self._done.append(self._end(slots, i, None, None))
 
     def _end(self, slots, i: int, reason: str | None, error: str | None) -> tuple[RolloutSpec, Outcome]:
         slot = slots[i]

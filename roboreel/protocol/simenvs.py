@@ -139,14 +139,17 @@ class CPUEnvs:
 
         return {RENDER_VIEW: np.stack([self.envs[i].unwrapped.render_rgb_array()[0].cpu().numpy() for i in env_idx])}
 
-    def step(self, actions: np.ndarray, active: Sequence[int]) -> dict:
-        """Step the active sub-envs; {i: (success, terminated, truncated)}, or the exception
-        a sub-env raised (its rollout alone becomes an env_error). Inactive ones do not move."""
+    def step(self, actions: dict[int, np.ndarray]) -> dict:
+        """Step sub-env i with actions[i], for each i given; {i: (success, terminated, truncated)}, or
+        the exception a sub-env raised (its rollout alone becomes an env_error). Others do not move."""
         out: dict = {}
-        for i in active:
+        for i, action in actions.items():
             try:
-                self._obs[i], _, terminated, truncated, self._info[i] = self.envs[i].step(actions[i])
-                out[i] = (bool(self._info[i]["success"]), bool(terminated), bool(truncated))
+                self._obs[i], _, terminated, truncated, self._info[i] = self.envs[i].step(action)
+                # ManiSkill's terminated is success | fail (sapien_env.step), so success is read only
+                # when terminated: one torch-to-bool a step fewer (~30 us on cold caches)
+                terminated = bool(terminated)
+                out[i] = (terminated and bool(self._info[i]["success"]), terminated, bool(truncated))
             except Exception as exc:  # noqa: BLE001  (recorded, the other sub-envs go on)
                 out[i] = exc
         return out

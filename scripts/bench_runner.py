@@ -17,7 +17,10 @@ tests), and written to results/bench/runner.txt with --out:
 6. a process's first job beside its second: the objects left to the collector, whose full
    walk ends every restore (imports made after the job's gc freeze stay in it);
 7. an env step timed alone, back to back and with a busy-wait between steps: what any pause
-   between steps (the runner's own loop is one) costs the step on this machine.
+   between steps (the runner's own loop is one) costs the step on this machine;
+8. (with --sections callgrind; valgrind, minutes) section 1's two loops counted instead of
+   timed: instructions and simulated L1 misses of the same rollouts under valgrind's
+   callgrind, which this VM's drifting clock does not move (no hardware counters here).
 
     python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
@@ -333,6 +336,75 @@ for job in range(2):
 """
 
 
+CALLGRIND = """
+import os, subprocess, sys, tempfile
+from pathlib import Path
+import numpy as np, torch
+sys.path.insert(0, sys.argv[2]); sys.path.insert(0, sys.argv[2] + "/scripts")
+torch.set_num_threads(1)
+from bench_runner import FAST, compose
+from roboreel.banks import restore
+from roboreel.protocol.cell import run_plan
+from roboreel.protocol.records import RecordLog
+from roboreel.protocol.worker import RolloutWorker, build, build_env, freeze_gc
+mode, n = sys.argv[1], %d
+cfg = compose(*FAST, "policy=random", "task.max_episode_steps=%d")
+count = lambda on: subprocess.run(["callgrind_control", f"--instr={on}", str(os.getpid())], capture_output=True, check=True)
+if mode == "bare":  # section 1's bare loop, on entries 1..n after one warm-up rollout on entry 0
+    bank = build(cfg.bank, task="pick_cube", distract=False)
+    freeze_gc()
+    env = build_env(cfg, ())
+    space = env.action_space
+    for i in range(n + 1):
+        if i == 1:
+            count("on")
+        entry = bank.entry(i)
+        restore(env, entry)
+        rng = np.random.default_rng(entry.seed)
+        while True:
+            _, _, terminated, truncated, _ = env.step(rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
+            if terminated or truncated:
+                break
+else:  # the runner's own loop writing a record log, the same entries
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
+    log = RecordLog(Path(tempfile.mkdtemp()) / "run0.jsonl", "bench")
+    plan = list(run_plan(0, n + 1, 3, with_demos=False))
+    for i, part in enumerate((plan[:1], plan[1:])):
+        if i:
+            count("on")
+        for record in worker.run(part):
+            log.append(record)
+count("off")
+"""
+
+
+def section_callgrind(args) -> list:
+    """Section 1's loops under callgrind: instructions and L1 misses of the same rollouts, runner / bare."""
+    import re
+    import shutil
+    import subprocess
+    import sys
+
+    head = ["", f"8. section 1's loops counted under valgrind's callgrind (pick_cube, random, entries 1-{args.callgrind_rollouts}"
+                f" x {args.steps} steps after a warm-up rollout; instructions and simulated L1 misses, not time)"]
+    if not shutil.which("valgrind"):
+        return head + ["  skipped: valgrind is not installed (apt-get install valgrind)"]
+    counts = {}
+    for mode in ("bare", "runner"):
+        with tempfile.TemporaryDirectory() as tmp:
+            proc = subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no", "--cache-sim=yes",
+                                   f"--callgrind-out-file={tmp}/cg.out", sys.executable, "-c",
+                                   CALLGRIND % (args.callgrind_rollouts, args.steps), mode, str(REPO)],
+                                  capture_output=True, text=True, cwd=REPO, check=True)
+        counts[mode] = {k: int(re.search(rf"== {k}\s*(?:refs|misses):\s*([\d,]+)", proc.stderr).group(1).replace(",", ""))
+                        for k in ("I", "I1", "D1")}
+    rows = [f"{'':34s}{'runner':>16s}{'bare loop':>16s}{'ratio':>8s}"]
+    for key, name in (("I", "instructions"), ("I1", "L1 instruction misses"), ("D1", "L1 data misses")):
+        r, b = counts["runner"][key], counts["bare"][key]
+        rows.append(f"{name:34s}{r:16,d}{b:16,d}{r / b:8.4f}")
+    return head + rows
+
+
 def section_first_job(args) -> list:
     """A process's first job vs its second: objects left to the collector, and its full walk per restore."""
     import json
@@ -357,8 +429,9 @@ def main() -> None:
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
     ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
+    ap.add_argument("--callgrind-rollouts", type=int, default=1, help="section 8: rollouts counted (minutes each)")
     ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob,pause",
-                    help="comma list of overhead, workers, rebuild, firstjob, pause")
+                    help="comma list of overhead, workers, rebuild, firstjob, pause, callgrind (not by default)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     todo = set(args.sections.split(","))
@@ -376,6 +449,8 @@ def main() -> None:
         out += section_first_job(args)
     if "pause" in todo:
         out += section_pause(args)
+    if "callgrind" in todo:
+        out += section_callgrind(args)
     text = "\n".join(out)
     print(text)
     if args.out:

@@ -4,7 +4,8 @@ Printed side by side in one run (asserts nothing: timings belong in a benchmark,
 tests), and written to results/bench/runner.txt with --out:
 
 1. runner vs a bare ManiSkill loop: pick_cube, state-only random policy, the same bank
-   entries and the same actions (the random policy's, seeded per entry);
+   entries and the same actions (the random policy's, seeded per entry), in blocks of
+   rollouts on envs of their own, and in pairs of single rollouts on one env;
 2. serial vs `eval.executor=workers eval.workers=2` in rollouts per minute, for a
    state-only policy and a two-camera one (random actions, front + hand rendered), with
    the worker pool already started (a multirun starts it once) and from cold;
@@ -22,7 +23,7 @@ tests), and written to results/bench/runner.txt with --out:
    timed: instructions and simulated L1 misses of the same rollouts under valgrind's
    callgrind, which this VM's drifting clock does not move (no hardware counters here).
 
-    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
+    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--pairs 40] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -213,6 +214,47 @@ def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
     return elapsed, log.records, build_s
 
 
+def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
+    """One rollout through the runner, then the same entry by the bare loop on the runner's own env
+    (order alternating), `pairs` times: (per-pair ratios, runner s, bare s). A pair takes under a
+    second, shorter than the VM's drift; one env, so both loops run on the same scene and memory."""
+    from roboreel.banks import restore
+    from roboreel.protocol.cell import run_plan
+    from roboreel.protocol.records import RecordLog
+    from roboreel.protocol.worker import RolloutWorker
+
+    worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
+    env, space = worker.envs.envs[0], worker.envs.envs[0].action_space
+    ratios, t_run, t_bare = [], 0.0, 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        log = RecordLog(Path(tmp) / "run0.jsonl", "bench")
+        for k, spec in enumerate(run_plan(0, pairs + 1, 3, with_demos=False)):
+            times = {}
+            for which in (("runner", "bare") if k % 2 else ("bare", "runner")):
+                t0 = time.perf_counter()
+                if which == "runner":
+                    (record,) = worker.run([spec])
+                    log.append(record)
+                else:
+                    entry = bank.entry(spec.bank_entry)
+                    restore(env, entry)
+                    rng, steps = np.random.default_rng(entry.seed), 0
+                    while True:
+                        _, _, terminated, truncated, _ = env.step(
+                            rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
+                        steps += 1
+                        if terminated or truncated:
+                            break
+                times[which] = time.perf_counter() - t0
+            assert record.steps == steps  # the same episode
+            if k:  # the first pair warms both up
+                ratios.append(times["runner"] / times["bare"])
+                t_run, t_bare = t_run + times["runner"], t_bare + times["bare"]
+        log.close()
+    worker.close()
+    return ratios, t_run, t_bare
+
+
 def section_overhead(args) -> tuple[list, list]:
     from roboreel.protocol.worker import build, build_env, freeze_gc
 
@@ -272,6 +314,11 @@ def section_overhead(args) -> tuple[list, list]:
            f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
+    pair_ratios, p_run, p_bare = rollout_pairs(cfg, bank, args.pairs)
+    q1, med, q3 = np.percentile(pair_ratios, [25, 50, 75])
+    one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
+            f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
+            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
@@ -428,6 +475,7 @@ def main() -> None:
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
+    ap.add_argument("--pairs", type=int, default=40, help="section 1: pairs of single rollouts on one env")
     ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
     ap.add_argument("--callgrind-rollouts", type=int, default=1, help="section 8: rollouts counted (minutes each)")
     ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob,pause",

@@ -141,7 +141,7 @@ class RolloutLoop:
         pending, slots = deque(specs), [None] * self.envs.num_envs
         done = self._done = []  # what a phase finished, handed out before the next phase runs
         while pending or slots.count(None) < len(slots):
-            for phase in (self._start, self._ask, self._step):
+            for phase in (self._start, self._ask, self._step):  # each (slots, pending)
                 phase(slots, pending)
                 if done:  # out before anything can stop the job (NotAttempted): no record is lost
                     yield from done
@@ -175,7 +175,7 @@ class RolloutLoop:
             for i in idx:
                 self._done.append(self._end(slots, i, "policy_error", error_text(exc)))
 
-    def _ask(self, slots, pending=None) -> None:
+    def _ask(self, slots, _pending) -> None:
         need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
         if not need:
             return
@@ -219,7 +219,7 @@ class RolloutLoop:
             arr.flags.writeable = False
         return arr
 
-    def _step(self, slots, pending=None) -> None:
+    def _step(self, slots, _pending) -> None:
         step = {i: s.queue.popleft() for i, s in enumerate(slots) if s is not None}
         if not step:
             return

@@ -228,7 +228,9 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
     ratios, t_run, t_bare = [], 0.0, 0.0
     with tempfile.TemporaryDirectory() as tmp:
         log = RecordLog(Path(tmp) / "run0.jsonl", "bench")
-        for k, spec in enumerate(run_plan(0, pairs + 1, 3, with_demos=False)):
+        plan = run_plan(0, 20, 3, with_demos=False)  # the protocol's 20 entries of run 0, round again
+        for k in range(pairs + 1):
+            spec = plan[k % len(plan)]
             times = {}
             for which in (("runner", "bare") if k % 2 else ("bare", "runner")):
                 t0 = time.perf_counter()

@@ -74,11 +74,23 @@ def run_job(*overrides) -> tuple[float, list, float]:
         return elapsed, session.records.records, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
 
 
+def bare_steps(env, entry) -> int:
+    """One bare random rollout from an already restored `entry`, seeded by it (the random policy's
+    actions): its number of steps."""
+    space, n = env.action_space, 0
+    rng = np.random.default_rng(entry.seed)
+    while True:
+        _, _, terminated, truncated, _ = env.step(rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
+        n += 1
+        if terminated or truncated:
+            return n
+
+
 def bare_loop(env, bank, rollouts: int, restores: list | None = None) -> tuple[float, int]:
     """(seconds, steps) of `rollouts` random rollouts; each restore's seconds appended to `restores`."""
     from roboreel.banks import restore
 
-    space, n_steps = env.action_space, 0
+    n_steps = 0
     t0 = time.perf_counter()
     for i in range(rollouts):
         entry = bank.entry(i)
@@ -86,13 +98,7 @@ def bare_loop(env, bank, rollouts: int, restores: list | None = None) -> tuple[f
         restore(env, entry)
         if restores is not None:
             restores.append(time.perf_counter() - t_restore)
-        rng = np.random.default_rng(entry.seed)
-        while True:
-            action = rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0]
-            _, _, terminated, truncated, _ = env.step(action)
-            n_steps += 1
-            if terminated or truncated:
-                break
+        n_steps += bare_steps(env, entry)
     return time.perf_counter() - t0, n_steps
 
 
@@ -224,7 +230,7 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
     from roboreel.protocol.worker import RolloutWorker
 
     worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
-    env, space = worker.envs.envs[0], worker.envs.envs[0].action_space
+    env = worker.envs.envs[0]
     ratios, t_run, t_bare = [], 0.0, 0.0
     with tempfile.TemporaryDirectory() as tmp:
         log = RecordLog(Path(tmp) / "run0.jsonl", "bench")
@@ -240,13 +246,7 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
                 else:
                     entry = bank.entry(spec.bank_entry)
                     restore(env, entry)
-                    rng, steps = np.random.default_rng(entry.seed), 0
-                    while True:
-                        _, _, terminated, truncated, _ = env.step(
-                            rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
-                        steps += 1
-                        if terminated or truncated:
-                            break
+                    steps = bare_steps(env, entry)
                 times[which] = time.perf_counter() - t0
             assert record.steps == steps  # the same episode
             if k:  # the first pair warms both up
@@ -391,7 +391,7 @@ from pathlib import Path
 import numpy as np, torch
 sys.path.insert(0, sys.argv[2]); sys.path.insert(0, sys.argv[2] + "/scripts")
 torch.set_num_threads(1)
-from bench_runner import FAST, compose
+from bench_runner import FAST, bare_steps, compose
 from roboreel.banks import restore
 from roboreel.protocol.cell import run_plan
 from roboreel.protocol.records import RecordLog
@@ -403,17 +403,12 @@ if mode == "bare":  # section 1's bare loop, on entries 1..n after one warm-up r
     bank = build(cfg.bank, task="pick_cube", distract=False)
     freeze_gc()
     env = build_env(cfg, ())
-    space = env.action_space
     for i in range(n + 1):
         if i == 1:
             count("on")
         entry = bank.entry(i)
         restore(env, entry)
-        rng = np.random.default_rng(entry.seed)
-        while True:
-            _, _, terminated, truncated, _ = env.step(rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
-            if terminated or truncated:
-                break
+        bare_steps(env, entry)
 else:  # the runner's own loop writing a record log, the same entries
     worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
     log = RecordLog(Path(tempfile.mkdtemp()) / "run0.jsonl", "bench")

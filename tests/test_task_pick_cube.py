@@ -43,7 +43,8 @@ def test_a_cube_in_the_air_but_not_held_is_not_lifted():
 def test_the_force_first_grasp_check_answers_as_maniskills(monkeypatch):
     """`robot.ForceFirstGraspCheck` (contact forces first, read in one pass) gives ManiSkill's
     `Panda.is_grasping` answer, and ManiSkill's contact forces bit for bit, on every step of an
-    oracle pick, grasping steps and free ones alike."""
+    oracle pick, grasping steps and free ones alike, the contacts held for the evaluation where
+    `evaluate` asks (read once per step, however many objects it asks about)."""
     from mani_skill.agents.robots.panda.panda import Panda
 
     from roboreel.oracles import SOLVERS, PandaPlanner, run_solver
@@ -55,15 +56,42 @@ def test_the_force_first_grasp_check_answers_as_maniskills(monkeypatch):
 
     def both(obj, *args, **kwargs):
         mine, theirs = ours(agent, obj, *args, **kwargs), Panda.is_grasping(agent, obj, *args, **kwargs)
-        forces = agent._finger_forces(obj)
+        held, agent._held = agent._held, None  # the contacts read afresh, as outside an evaluate
+        fresh = agent._finger_forces(obj)
+        agent._held = held
         scene_forces = [agent.scene.get_pairwise_contact_forces(f, obj) for f in (agent.finger1_link, agent.finger2_link)]
-        assert all(torch.equal(a, b) for a, b in zip(forces, scene_forces, strict=True))
-        answers.append((mine.tolist(), theirs.tolist()))
+        for forces in (agent._finger_forces(obj), fresh):
+            assert all(torch.equal(a, b) for a, b in zip(forces, scene_forces, strict=True))
+        answers.append((mine.tolist(), theirs.tolist(), held is not None))
         return mine
 
     monkeypatch.setattr(agent, "is_grasping", both)
     assert bool(run_solver(env, SOLVERS.get("pick_cube"), PandaPlanner(env.unwrapped))["success"])
     env.close()
-    assert all(mine == theirs for mine, theirs in answers)
-    grasped = sum(theirs[0] for _, theirs in answers)
+    assert all(mine == theirs for mine, theirs, _ in answers)
+    grasped = sum(theirs[0] for _, theirs, _ in answers)
+    assert all(held for _, _, held in answers)  # evaluate asks inside `contacts_held`
     assert 0 < grasped < len(answers), (grasped, len(answers))
+
+
+def test_the_grasp_checks_angle_test_is_maniskills_on_forces_from_any_direction(monkeypatch):
+    """Where both fingers push, the contact angles decide: the same forces, from any direction and
+    of either size, get ManiSkill's answer (a closed hand pressed onto a cube's top pushes with
+    both fingers at 90 degrees to their opening direction: not a grasp)."""
+    from mani_skill.agents.robots.panda.panda import Panda
+
+    env = make_env("pick_cube")
+    env.reset(seed=0)
+    agent, cube = env.unwrapped.agent, env.unwrapped.cube
+    gen = torch.Generator().manual_seed(0)
+    answers = []
+    for _ in range(200):
+        forces = tuple(torch.randn(1, 3, generator=gen) * torch.rand(1, generator=gen) * 2.0 for _ in range(2))
+        monkeypatch.setattr(agent, "_finger_forces", lambda obj, f=forces: f)
+        monkeypatch.setattr(agent.scene, "get_pairwise_contact_forces",
+                            lambda link, obj, f=forces: f[0] if link is agent.finger1_link else f[1])
+        mine, theirs = type(agent).is_grasping(agent, cube), Panda.is_grasping(agent, cube)
+        answers.append((bool(mine), bool(theirs)))
+    env.close()
+    assert all(mine == theirs for mine, theirs in answers)
+    assert 10 < sum(theirs for _, theirs in answers) < 190  # grasps and pushes at a wide angle both met

@@ -9,6 +9,7 @@ A task subclasses `RoboReelEnv`, registers itself with `register_task`, and impl
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any
 
 import numpy as np
@@ -214,7 +215,9 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         return torch.linalg.norm(now - start, dim=1)
 
     def get_info(self) -> dict:
-        info = super().get_info()
+        held = getattr(self.agent, "contacts_held", contextlib.nullcontext)  # a RoboReel Panda's
+        with held():  # evaluate() may ask is_grasping of several objects: the contacts read once
+            info = super().get_info()
         paper = info["success"].bool()
         arm = criteria.arm_speed(self.agent)
         strict = paper & (arm <= self.arm_rest_speed) & self.strict_conditions(info)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -83,16 +84,41 @@ class ForceFirstGraspCheck:
     the whole list in Python for each finger: on a CPU the two together were about half of a pick
     task's step (scripts/bench_grasp.py). Here the contacts are read once and both fingers' pairs
     collected in one pass, summed by ManiSkill's own `compute_total_impulse`; where no sub-env has
-    both forces the answer is already False, anywhere else ManiSkill's method answers. Every
-    answer is ManiSkill's (tested on grasping and free steps, and on committed rollouts).
+    both forces the answer is already False, anywhere else ManiSkill's angle test is applied to the
+    same forces (its method would read the contacts twice more: a fifth of an oracle stack_cups
+    step, spent on every step the hand holds a cup). Inside `contacts_held` (one `evaluate`, where
+    the scene does not move) the contacts and their bodies are read once for every object asked:
+    stack_cups asks about three cups a step. Every answer is ManiSkill's (tested on grasping and
+    free steps, and on committed rollouts).
     """
+
+    _held = None  # [(contact, body, body)] while `contacts_held` is open
+
+    @contextmanager
+    def contacts_held(self):
+        """Read the scene's contacts once for every `is_grasping` asked until the block ends (the
+        scene must not step inside it). A no-op on the GPU simulation."""
+        if self.scene.gpu_sim_enabled or self._held is not None:
+            yield
+            return
+        self._held = [(c, *c.bodies) for c in self.scene.px.get_contacts()]
+        try:
+            yield
+        finally:
+            self._held = None
 
     def is_grasping(self, object, min_force=0.5, max_angle=85):  # noqa: A002  (ManiSkill's signature)
         left, right = self._finger_forces(object)
-        pushed = (torch.linalg.norm(left, axis=1) >= min_force) & (torch.linalg.norm(right, axis=1) >= min_force)
+        lforce, rforce = torch.linalg.norm(left, axis=1), torch.linalg.norm(right, axis=1)
+        pushed = (lforce >= min_force) & (rforce >= min_force)
         if not bool(pushed.any()):
             return pushed
-        return Panda.is_grasping(self, object, min_force, max_angle)
+        # ManiSkill's test (Panda.is_grasping): each force within max_angle of its finger's opening direction
+        ldirection = self.finger1_link.pose.to_transformation_matrix()[..., :3, 1]
+        rdirection = -self.finger2_link.pose.to_transformation_matrix()[..., :3, 1]
+        lflag = (lforce >= min_force) & (torch.rad2deg(common.compute_angle_between(ldirection, left)) <= max_angle)
+        rflag = (rforce >= min_force) & (torch.rad2deg(common.compute_angle_between(rdirection, right)) <= max_angle)
+        return lflag & rflag
 
     def _finger_forces(self, object) -> tuple[torch.Tensor, torch.Tensor]:  # noqa: A002
         """Both fingers' contact forces on `object`, (N, 3) each, as `scene.get_pairwise_contact_forces`."""
@@ -106,8 +132,8 @@ class ForceFirstGraspCheck:
         target = object._bodies[0]
         fingers = (self.finger1_link._bodies[0], self.finger2_link._bodies[0])
         pairs = ([], [])
-        for contact in scene.px.get_contacts():
-            first, second = contact.bodies
+        held = self._held
+        for contact, first, second in held if held is not None else ((c, *c.bodies) for c in scene.px.get_contacts()):
             for finger, found in zip(fingers, pairs, strict=True):
                 if first == finger and second == target:
                     found.append((contact, True))

@@ -17,6 +17,7 @@ beyond the shared env interface (`task_objects`, the oracle registry).
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -433,11 +434,13 @@ class EventTracker:
         if action is not None and (float(action[7]) < 0) != self.closed:
             self.closed = not self.closed
             self.add(frame, "gripper_close" if self.closed else "gripper_open")
-        for key, actor in self.actors.items():
-            now = bool(self.env.agent.is_grasping(actor)[0])
-            if now != self.grasped[key]:
-                self.grasped[key] = now
-                self.add(frame, f"{'grasp' if now else 'release'}:{key}")
+        agent = self.env.agent
+        with getattr(agent, "contacts_held", contextlib.nullcontext)():  # one contact read for all the objects
+            now = {key: bool(agent.is_grasping(actor)[0]) for key, actor in self.actors.items()}
+        for key, grasped in now.items():
+            if grasped != self.grasped[key]:
+                self.grasped[key] = grasped
+                self.add(frame, f"{'grasp' if grasped else 'release'}:{key}")
 
 
 def keyframes_from_events(events: list[dict], num_frames: int):

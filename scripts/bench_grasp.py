@@ -9,7 +9,8 @@ until session 22 (ManiSkill's method wherever both fingers push, contacts read p
 "now". Per task: state-only steps/s of a random arm (the same seeded actions; it seldom
 grasps) and of the task's oracle replayed (its actions recorded once, then replayed from the
 same reset: the hand holds objects for much of it), in alternating blocks in one process so
-that the machine's drift falls on all. Prints figures; asserts nothing.
+that the machine's drift falls on all; CPU time of the process, torch at one thread. Prints
+figures; asserts nothing.
 
     python scripts/bench_grasp.py [--steps 100] [--blocks 4] [--tasks pick_cube stack_cups ...]
 """
@@ -27,12 +28,13 @@ TASKS = ("pick_cube", "push_cube", "open_lid", "bowl_in_plate", "stack_cups", "t
 
 
 def block(env, actions, seed: int = 0) -> float:
-    """Seconds for the given steps after one reset (not timed)."""
+    """CPU seconds of this process for the given steps after one reset (not timed): CPU time, not
+    wall time, so that a machine busy with other jobs does not move it much (torch at one thread)."""
     env.reset(seed=seed)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for a in actions:
         env.step(a)
-    return time.perf_counter() - t0
+    return time.process_time() - t0
 
 
 def oracle_actions(env, task: str, seed: int, limit: int) -> list:
@@ -100,8 +102,9 @@ def main() -> None:
     ap.add_argument("--oracle-steps", type=int, default=300, help="the oracle's first steps replayed")
     ap.add_argument("--tasks", nargs="*", default=list(TASKS))
     args = ap.parse_args()
+    torch.set_num_threads(1)
     print(f"{'task':<16}{'arm':<8}{'steps':>6}{'maniskill':>11}{'force-first':>13}{'now':>8}"
-          f"{'now / maniskill':>17}{'now / force-first':>19}   (state-only steps/s)")
+          f"{'now / maniskill':>17}{'now / force-first':>19}   (state-only steps per CPU second)")
     for task in args.tasks:
         env = make_env(task, max_episode_steps=10_000)
         env.action_space.seed(0)

@@ -108,6 +108,19 @@ def test_second_call_skips_complete_demos(nd_set):
         synthesize(root, TASK, "ND", [82], width=2 * SIZE, height=2 * SIZE)
 
 
+def test_a_demo_is_the_same_rendered_alone_or_after_others(nd_set, tmp_path):
+    """Demo 81 rendered alone writes the files it has in the set, where it followed demo 80's two
+    tries in the same env: a demo depends on its id alone, so a split over processes (`jobs=`,
+    the runner's stand-ins) gives the same data as one process."""
+    root, _, _ = nd_set
+    assert synthesize(tmp_path, TASK, "ND", [81], width=SIZE, height=SIZE) == [81]
+    one, other = root / TASK / "ND" / "081", tmp_path / TASK / "ND" / "081"
+    files = sorted(f.name for f in one.iterdir() if f.name != "meta.json")  # meta has the time written
+    assert files == sorted(f.name for f in other.iterdir() if f.name != "meta.json") and "keyframes.json" in files
+    for name in files:
+        assert (one / name).read_bytes() == (other / name).read_bytes(), name
+
+
 def test_stand_in_from_another_scene_version_is_redone(nd_set, tmp_path):
     """A stand-in rendered before a scene change (ENV_VERSION, DISTRACTOR_VERSION) or a revised
     oracle (the solver's revision) is stale; one from before revisions were recorded is revision 1."""

@@ -42,6 +42,7 @@ SYNTH_VERSION = "0.1.0"
 OBS_MODE = "rgb+depth+segmentation"
 HOLD_FRAMES = 10  # a third of a second of stillness after success closes every demo
 RETRY_SEED_STRIDE = 1000  # try k of demo i uses seed DEMO_SEED_START + i + 1000 k
+MANISKILL_FIRST_SEED = 2022  # the seed of the reset a ManiSkill env does when it is made (BaseEnv.__init__)
 # Fingertip pads in each finger link's frame: the centre of the distal collision box of
 # ManiSkill's Panda (panda_v3.urdf), which the low-poly visuals render as well.
 FINGERTIPS = {
@@ -319,6 +320,7 @@ def record_demo(job: SynthJob, env, planner, solver, demo_id: int, seed: int, k:
             job.observe(demo_id, i, obs, env.unwrapped)
 
     with writer:  # an exception discards the half-written demo
+        fresh_scene(env)
         rollout = record_rollout(env, planner, solver, seed, sink, job.keypoints)
         if not rollout.success:
             writer.abort()
@@ -328,6 +330,17 @@ def record_demo(job: SynthJob, env, planner, solver, demo_id: int, seed: int, k:
         if job.keypoints:
             writer.set_keypoints(**keypoint_tracks(rollout, job.calib))
     return rollout.num_frames
+
+
+def fresh_scene(env) -> None:
+    """Rebuild the scene as a new env has it: ManiSkill's construction reset (a reconfigure at
+    seed 2022), then `make_synth_env`'s reset. A demo is then a function of its id alone, not of
+    the demos its process rendered before, so a split over processes (`jobs=`, the runner's
+    stand-ins) writes the same files as one process. Measured without it: stack_cups demo 4
+    rendered after demo 3 differed from demo 4 rendered alone (keypoints by up to 0.4 mm, the
+    video's bytes too; the same frames and events)."""
+    env.reset(seed=MANISKILL_FIRST_SEED, options=dict(reconfigure=True))
+    env.reset(seed=0)
 
 
 def frame_images(obs: dict, calib: dict, depth: bool):

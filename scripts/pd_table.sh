@@ -3,7 +3,7 @@
 # stand-in PD keypoint tracks of each task given (default push_cube: one model per task), then
 # 3 x 20 bank rollouts in both PD settings (clean, distract), paper and strict criteria, into
 # results/pd/. The paper's preset is the GPU job: policy=point_policy.
-#   PD_JOBS=2: the stand-in tracks rendered by 2 processes (ids split; synth resumes per demo)
+#   PD_JOBS=2: the stand-in tracks rendered by 2 processes (synth jobs=2: the same files as one)
 #   PD_EVAL="eval.executor=workers eval.workers=2": extra run.py overrides (the executor is out
 #   of the config hash and named in every record)
 set -euo pipefail
@@ -17,12 +17,8 @@ JOBS=${PD_JOBS:-1}
 EVAL=${PD_EVAL:-}
 
 for task in $TASKS; do
-  for j in $(seq 0 $((JOBS - 1))); do  # ids j*100/JOBS .. (j+1)*100/JOBS-1 of the 100 PD demos
-    $PY -m roboreel.demos synth task=$task condition=PD ids=$((j * 100 / JOBS))-$(((j + 1) * 100 / JOBS - 1)) \
-      data.root=$DATA width=64 height=64 cameras=front depth=false &
-  done
-  wait
-  $PY -m roboreel.demos synth task=$task condition=PD split=all data.root=$DATA width=64 height=64 cameras=front depth=false
+  $PY -m roboreel.demos synth task=$task condition=PD split=all jobs=$JOBS data.root=$DATA width=64 height=64 \
+    cameras=front depth=false
   $PY train.py policy=point_policy_tiny suite=PD "train.tasks=[$task]" data.root=$DATA checkpoints_dir=$CKPT \
     logger=none train.threads=1
   for criterion in paper strict; do

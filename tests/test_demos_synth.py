@@ -108,17 +108,18 @@ def test_second_call_skips_complete_demos(nd_set):
         synthesize(root, TASK, "ND", [82], width=2 * SIZE, height=2 * SIZE)
 
 
-def test_a_demo_is_the_same_rendered_alone_or_after_others(nd_set, tmp_path):
-    """Demo 81 rendered alone writes the files it has in the set, where it followed demo 80's two
-    tries in the same env: a demo depends on its id alone, so a split over processes (`jobs=`,
-    the runner's stand-ins) gives the same data as one process."""
+def test_a_demo_is_the_same_rendered_alone_or_after_others_in_any_process(nd_set, tmp_path):
+    """Demos 81 and 82 dealt to two processes (`jobs=2`): 81, first in its process, writes the
+    files it has in the set, where it followed demo 80's two tries in the same env. A demo
+    depends on its id alone, so a split over processes gives the data one process gives."""
     root, _, _ = nd_set
-    assert synthesize(tmp_path, TASK, "ND", [81], width=SIZE, height=SIZE) == [81]
+    assert synthesize(tmp_path, TASK, "ND", [81, 82], width=SIZE, height=SIZE, jobs=2, log=None) == [81, 82]
     one, other = root / TASK / "ND" / "081", tmp_path / TASK / "ND" / "081"
     files = sorted(f.name for f in one.iterdir() if f.name != "meta.json")  # meta has the time written
     assert files == sorted(f.name for f in other.iterdir() if f.name != "meta.json") and "keyframes.json" in files
     for name in files:
         assert (one / name).read_bytes() == (other / name).read_bytes(), name
+    assert DemoDataset(tmp_path, TASK, "ND", split=[81, 82]).ids == [81, 82]
 
 
 def test_stand_in_from_another_scene_version_is_redone(nd_set, tmp_path):

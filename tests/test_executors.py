@@ -206,6 +206,14 @@ def test_executor_refusals_say_what_to_use(compose, tmp_path, overrides, error, 
     assert not list(tmp_path.glob("**/*.jsonl"))
 
 
+def test_missing_stand_ins_render_in_as_many_processes_as_there_are_workers(compose):
+    from roboreel.protocol.executors import render_jobs
+
+    assert render_jobs(compose(*FAST), 20) == 1
+    assert render_jobs(compose(*FAST, "eval.executor=workers", "eval.workers=2"), 20) == 2
+    assert render_jobs(compose(*FAST, "eval.executor=workers", "eval.workers=auto"), 1) == 1
+
+
 def test_a_killed_worker_loses_only_its_rollout(compose, tmp_path):
     flag = tmp_path / "died"
     base = (*FAST, "policy=zero", "policy.model._target_=tests.policies.SuicidalPolicy", "+policy.model.die_on=[2]",

@@ -93,6 +93,7 @@ SYNTH_KEYS = {
     "depth": "true/false: write depth (default true)",
     "keypoints": "true/false: write keypoints.npz (default: only for PD)",
     "max_tries": "seeds tried per demo when the oracle fails (default 5)",
+    "jobs": "processes rendering the missing demos (default 1; the same files as one process)",
 }
 
 
@@ -125,6 +126,7 @@ def parse_synth_overrides(items: list[str]) -> dict:
         depth=parse_bool(o.get("depth", "true")),
         keypoints=parse_bool(o["keypoints"]) if "keypoints" in o else None,
         max_tries_per_demo=int(o.get("max_tries", 5)),
+        jobs=int(o.get("jobs", 1)),
     )
 
 

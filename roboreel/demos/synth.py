@@ -90,6 +90,7 @@ def synthesize(
     max_tries_per_demo: int = 5,
     log: Callable[[str], None] | None = print,
     observe: Observer | None = None,
+    jobs: int = 1,
 ) -> list[int]:
     """Render the stand-in demos `ids` of one task and condition under `root`.
 
@@ -105,6 +106,9 @@ def synthesize(
         max_tries_per_demo: seeds tried per demo when the oracle fails.
         log: where the one line per demo goes (None: silent).
         observe: optional hook called on every recorded frame (see `Observer`).
+        jobs: processes rendering the missing demos (dealt round-robin; the same files as one
+            process: a demo depends on its id alone, see `fresh_scene`). An `observe` hook
+            needs jobs=1; with jobs > 1 each process prints its lines if `log` is given.
 
     Returns:
         The ids written by this call (sorted); complete demos are not among them.
@@ -127,6 +131,12 @@ def synthesize(
         job.log(f"synth {task}/{condition}: {len(ids) - len(todo)} of {len(ids)} complete, skipped")
     if not todo:
         return []
+    if jobs > 1 and len(todo) > 1:
+        if observe is not None:
+            raise ValueError("an observe hook runs in the calling process: synthesize it with jobs=1")
+        kw = dict(width=width, height=height, cameras=cameras, depth=depth, keypoints=keypoints,
+                  max_tries_per_demo=max_tries_per_demo, log=print if log is not None else None)
+        return in_processes(root, task, condition, todo, jobs, kw)  # the calibration is written: no race on it
     env, planner, solver = make_synth_env(task, condition, cameras, width, height)
     written, failed = [], []
     try:
@@ -149,6 +159,25 @@ def synthesize(
             f"(wrote {format_ids(written) or 'none'}); raise max_tries_per_demo"
         )
     return written
+
+
+def in_processes(root, task: str, condition: str, todo: list[int], jobs: int, kw: dict) -> list[int]:
+    """`synthesize` of `todo` dealt round-robin to `jobs` spawned processes; the ids written."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    parts = [todo[j::jobs] for j in range(min(jobs, len(todo)))]
+    written, failures = [], []
+    with ProcessPoolExecutor(len(parts), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(synthesize, root, task, condition, part, **kw) for part in parts]
+        for future in futures:  # every part runs to its end before a failure is raised
+            try:
+                written += future.result()
+            except SynthesisError as exc:
+                failures.append(str(exc))
+    if failures:
+        raise SynthesisError("; ".join(failures))
+    return sorted(written)
 
 
 @dataclass

@@ -35,8 +35,9 @@ class EvalDemos:
         self.root, self.task, self.condition = root, task, condition
         self.cameras, self.generate_missing, self.synth = list(cameras), generate_missing, dict(synth or {})
 
-    def prepare(self, ids: Sequence[int]) -> None:
-        """Make sure demos `ids` exist (generating stand-ins if allowed), or raise DemoDataError."""
+    def prepare(self, ids: Sequence[int], jobs: int = 1) -> None:
+        """Make sure demos `ids` exist (generating stand-ins if allowed, in `jobs` processes), or
+        raise DemoDataError."""
         try:
             check_dataset(self.root, self.task, self.condition, ids, self.cameras)
         except DemoDataError:
@@ -45,7 +46,7 @@ class EvalDemos:
             from roboreel.demos.synth import synthesize
 
             log.info("rendering stand-in demos %s/%s %s under %s", self.task, self.condition, list(ids), self.root)
-            synthesize(self.root, self.task, self.condition, list(ids), **self.synth)
+            synthesize(self.root, self.task, self.condition, list(ids), **self.synth, jobs=jobs)
         from roboreel.demos.dataset import DemoDataset
 
         self.dataset = DemoDataset(self.root, self.task, self.condition, split=list(ids), cameras=self.cameras)

@@ -69,6 +69,12 @@ def resolve_workers(value, todo: int) -> int:
     return n
 
 
+def render_jobs(cfg: DictConfig, todo: int) -> int:
+    """Processes rendering a run's missing stand-in demos: the workers' count for
+    `eval.executor=workers` (the same files as one process), else 1."""
+    return resolve_workers(cfg.eval.workers, todo) if cfg.eval.executor == "workers" else 1
+
+
 def check(cfg: DictConfig) -> None:
     """Refuse, before anything runs, a job its executor cannot run (the error says what to use)."""
     name = cfg.eval.executor

@@ -162,7 +162,7 @@ class RunSession:
         for task, ids in keys.items():
             demos = build(self.cfg.demos, task=task, condition=self.cfg.suite.demo_condition)
             if demos is not None:
-                demos.prepare(ids)
+                demos.prepare(ids, jobs=executors.render_jobs(self.cfg, len(ids)))
                 self._demos[task] = demos  # the videos read the demos shown from here
 
     def close(self) -> None:

@@ -18,6 +18,7 @@ beyond the shared env interface (`task_objects`, the oracle registry).
 from __future__ import annotations
 
 import contextlib
+import os
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -165,19 +166,37 @@ def in_processes(root, task: str, condition: str, todo: list[int], jobs: int, kw
     """`synthesize` of `todo` dealt round-robin to `jobs` spawned processes; the ids written."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
 
     parts = [todo[j::jobs] for j in range(min(jobs, len(todo)))]
     written, failures = [], []
-    with ProcessPoolExecutor(len(parts), mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(len(parts), mp_context=multiprocessing.get_context("spawn"),
+                             initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(synthesize, root, task, condition, part, **kw) for part in parts]
         for future in futures:  # every part runs to its end before a failure is raised
             try:
                 written += future.result()
             except SynthesisError as exc:
                 failures.append(str(exc))
+            except BrokenProcessPool as exc:  # a process killed: the demos it finished are on disk
+                failures.append(f"a rendering process died ({exc}); the demos written are kept: "
+                                "run it again to render the rest")
     if failures:
         raise SynthesisError("; ".join(failures))
     return sorted(written)
+
+
+def die_with_parent(parent: int) -> None:
+    """A rendering process ends when the process that started it does (Linux: the kernel's parent
+    death signal); else a killed `synth jobs=N` would leave its renderers running on."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # it died before the signal was set
+        os._exit(1)
 
 
 @dataclass

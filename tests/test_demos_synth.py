@@ -230,3 +230,39 @@ def test_source_names_the_generator(nd_set):
     root, _, _ = nd_set
     meta = json.loads((root / TASK / "ND" / "081" / "meta.json").read_text())
     assert "oracle rollout rendered from the calibrated cameras, seed 3000081" in meta["source"]
+
+
+PARENT = """
+import os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+import multiprocessing
+from roboreel.demos.synth import die_with_parent
+with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                         initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
+    print(pool.submit(os.getpid).result(), flush=True)
+    pool.submit(time.sleep, 60)
+    time.sleep(60)
+"""
+
+
+def test_a_renderer_ends_with_the_synth_that_started_it():
+    """`synth jobs=N`'s renderers get the parent death signal: a killed synth leaves none rendering."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    parent = subprocess.Popen([sys.executable, "-c", PARENT], stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    for _ in range(100):  # the kernel signals it at once; it may take a moment to exit
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        raise AssertionError("the renderer outlived the synth that started it")

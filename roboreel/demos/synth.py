@@ -17,7 +17,6 @@ beyond the shared env interface (`task_objects`, the oracle registry).
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -495,8 +494,10 @@ class EventTracker:
         if action is not None and (float(action[7]) < 0) != self.closed:
             self.closed = not self.closed
             self.add(frame, "gripper_close" if self.closed else "gripper_open")
+        from roboreel.tasks.robot import held_contacts
+
         agent = self.env.agent
-        with getattr(agent, "contacts_held", contextlib.nullcontext)():  # one contact read for all the objects
+        with held_contacts(agent):  # one contact read for all the objects
             now = {key: bool(agent.is_grasping(actor)[0]) for key, actor in self.actors.items()}
         for key, grasped in now.items():
             if grasped != self.grasped[key]:

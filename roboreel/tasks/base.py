@@ -9,7 +9,6 @@ A task subclasses `RoboReelEnv`, registers itself with `register_task`, and impl
 
 from __future__ import annotations
 
-import contextlib
 from typing import Any
 
 import numpy as np
@@ -24,9 +23,9 @@ from mani_skill.utils.structs.types import SimConfig
 
 from roboreel.registry import Registry
 from roboreel.tasks import criteria
-from roboreel.tasks import robot as _robot  # noqa: F401  (registers the roboreel Panda agents)
 from roboreel.tasks.cameras import camera_specs, look_at_matrix
 from roboreel.tasks.distractors import DistractorMixin
+from roboreel.tasks.robot import held_contacts  # importing it registers the roboreel Panda agents
 
 TASKS: Registry[type] = Registry(
     "task", hint="Add one with a file in roboreel/tasks/ and a conf/task/<id>.yaml."
@@ -215,8 +214,7 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         return torch.linalg.norm(now - start, dim=1)
 
     def get_info(self) -> dict:
-        held = getattr(self.agent, "contacts_held", contextlib.nullcontext)  # a RoboReel Panda's
-        with held():  # evaluate() may ask is_grasping of several objects: the contacts read once
+        with held_contacts(self.agent):  # evaluate() may ask is_grasping of several objects: the contacts read once
             info = super().get_info()
         paper = info["success"].bool()
         arm = criteria.arm_speed(self.agent)

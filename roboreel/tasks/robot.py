@@ -9,10 +9,10 @@ variant rendered a result is recorded in every record (`versions.robot_visuals`)
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import xml.etree.ElementTree as ET
-from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -75,6 +75,11 @@ def _copy(elem: ET.Element) -> ET.Element:
     return new
 
 
+def held_contacts(agent):
+    """`agent.contacts_held()` for a RoboReel Panda (`ForceFirstGraspCheck`); a no-op for any other agent."""
+    return getattr(agent, "contacts_held", contextlib.nullcontext)()
+
+
 class ForceFirstGraspCheck:
     """ManiSkill's `Panda.is_grasping`, with the contact forces asked first and read in one pass.
 
@@ -94,14 +99,14 @@ class ForceFirstGraspCheck:
 
     _held = None  # [(contact, body, body)] while `contacts_held` is open
 
-    @contextmanager
+    @contextlib.contextmanager
     def contacts_held(self):
         """Read the scene's contacts once for every `is_grasping` asked until the block ends (the
         scene must not step inside it). A no-op on the GPU simulation."""
         if self.scene.gpu_sim_enabled or self._held is not None:
             yield
             return
-        self._held = [(c, *c.bodies) for c in self.scene.px.get_contacts()]
+        self._held = self._contacts()
         try:
             yield
         finally:
@@ -109,16 +114,22 @@ class ForceFirstGraspCheck:
 
     def is_grasping(self, object, min_force=0.5, max_angle=85):  # noqa: A002  (ManiSkill's signature)
         left, right = self._finger_forces(object)
-        lforce, rforce = torch.linalg.norm(left, axis=1), torch.linalg.norm(right, axis=1)
-        pushed = (lforce >= min_force) & (rforce >= min_force)
+        lpush, rpush = torch.linalg.norm(left, axis=1) >= min_force, torch.linalg.norm(right, axis=1) >= min_force
+        pushed = lpush & rpush
         if not bool(pushed.any()):
             return pushed
         # ManiSkill's test (Panda.is_grasping): each force within max_angle of its finger's opening direction
         ldirection = self.finger1_link.pose.to_transformation_matrix()[..., :3, 1]
         rdirection = -self.finger2_link.pose.to_transformation_matrix()[..., :3, 1]
-        lflag = (lforce >= min_force) & (torch.rad2deg(common.compute_angle_between(ldirection, left)) <= max_angle)
-        rflag = (rforce >= min_force) & (torch.rad2deg(common.compute_angle_between(rdirection, right)) <= max_angle)
+        lflag = lpush & (torch.rad2deg(common.compute_angle_between(ldirection, left)) <= max_angle)
+        rflag = rpush & (torch.rad2deg(common.compute_angle_between(rdirection, right)) <= max_angle)
         return lflag & rflag
+
+    def _contacts(self) -> list:
+        """[(contact, body, body)] of the scene as it is now, or as `contacts_held` holds them."""
+        if self._held is not None:
+            return self._held
+        return [(c, *c.bodies) for c in self.scene.px.get_contacts()]
 
     def _finger_forces(self, object) -> tuple[torch.Tensor, torch.Tensor]:  # noqa: A002
         """Both fingers' contact forces on `object`, (N, 3) each, as `scene.get_pairwise_contact_forces`."""
@@ -132,8 +143,7 @@ class ForceFirstGraspCheck:
         target = object._bodies[0]
         fingers = (self.finger1_link._bodies[0], self.finger2_link._bodies[0])
         pairs = ([], [])
-        held = self._held
-        for contact, first, second in held if held is not None else ((c, *c.bodies) for c in scene.px.get_contacts()):
+        for contact, first, second in self._contacts():
             for finger, found in zip(fingers, pairs, strict=True):
                 if first == finger and second == target:
                     found.append((contact, True))

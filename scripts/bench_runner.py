@@ -23,7 +23,7 @@ tests), and written to results/bench/runner.txt with --out:
    timed: instructions and simulated L1 misses of the same rollouts under valgrind's
    callgrind, which this VM's drifting clock does not move (no hardware counters here).
 
-    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--pairs 40] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
+    python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--pairs 120] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
 
 from __future__ import annotations
@@ -220,10 +220,12 @@ def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
     return elapsed, log.records, build_s
 
 
-def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
+def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, list, float, float, float, float]:
     """One rollout through the runner, then the same entry by the bare loop on the runner's own env
-    (order alternating), `pairs` times: (per-pair ratios, runner s, bare s). A pair takes under a
-    second, shorter than the VM's drift; one env, so both loops run on the same scene and memory."""
+    (order alternating), `pairs` times: (per-pair wall ratios, per-pair CPU ratios, runner s, bare s,
+    runner CPU s, bare CPU s). A pair takes under a second, shorter than the VM's drift; one env, so
+    both loops run on the same scene and memory. CPU is this thread's time (the simulation runs in
+    it): what the VM's neighbours take from the wall clock is not in it."""
     from roboreel.banks import restore
     from roboreel.protocol.cell import run_plan
     from roboreel.protocol.records import RecordLog
@@ -231,15 +233,15 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
 
     worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
     env = worker.envs.envs[0]
-    ratios, t_run, t_bare = [], 0.0, 0.0
+    ratios, cpu_ratios, total = [], [], dict(runner=0.0, bare=0.0, runner_cpu=0.0, bare_cpu=0.0)
     with tempfile.TemporaryDirectory() as tmp:
         log = RecordLog(Path(tmp) / "run0.jsonl", "bench")
         plan = run_plan(0, 20, 3, with_demos=False)  # the protocol's 20 entries of run 0, round again
         for k in range(pairs + 1):
             spec = plan[k % len(plan)]
-            times = {}
+            times, cpu = {}, {}
             for which in (("runner", "bare") if k % 2 else ("bare", "runner")):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 if which == "runner":
                     (record,) = worker.run([spec])
                     log.append(record)
@@ -247,14 +249,17 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, float, float]:
                     entry = bank.entry(spec.bank_entry)
                     restore(env, entry)
                     steps = bare_steps(env, entry)
-                times[which] = time.perf_counter() - t0
+                times[which], cpu[which] = time.perf_counter() - t0, time.thread_time() - c0
             assert record.steps == steps  # the same episode
             if k:  # the first pair warms both up
                 ratios.append(times["runner"] / times["bare"])
-                t_run, t_bare = t_run + times["runner"], t_bare + times["bare"]
+                cpu_ratios.append(cpu["runner"] / cpu["bare"])
+                for which in ("runner", "bare"):
+                    total[which] += times[which]
+                    total[f"{which}_cpu"] += cpu[which]
         log.close()
     worker.close()
-    return ratios, t_run, t_bare
+    return ratios, cpu_ratios, total["runner"], total["bare"], total["runner_cpu"], total["bare_cpu"]
 
 
 def section_overhead(args) -> tuple[list, list]:
@@ -316,11 +321,14 @@ def section_overhead(args) -> tuple[list, list]:
            f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
-    pair_ratios, p_run, p_bare = rollout_pairs(cfg, bank, args.pairs)
+    pair_ratios, cpu_ratios, p_run, p_bare, c_run, c_bare = rollout_pairs(cfg, bank, args.pairs)
     q1, med, q3 = np.percentile(pair_ratios, [25, 50, 75])
+    c1, cmed, c3 = np.percentile(cpu_ratios, [25, 50, 75])
     one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
             f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
-            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)"]
+            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
+            f"{'thread CPU time, all pairs (s)':34s}{c_run:10.3f}{c_bare:12.3f}{c_run / c_bare:8.3f}",
+            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",
@@ -472,7 +480,7 @@ def main() -> None:
     ap.add_argument("--cam-rollouts", type=int, default=8)
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
-    ap.add_argument("--pairs", type=int, default=40, help="section 1: pairs of single rollouts on one env")
+    ap.add_argument("--pairs", type=int, default=120, help="section 1: pairs of single rollouts on one env")
     ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
     ap.add_argument("--callgrind-rollouts", type=int, default=1, help="section 8: rollouts counted (minutes each)")
     ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob,pause",

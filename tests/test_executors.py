@@ -128,7 +128,8 @@ def test_policy_state_is_per_sub_env(two_envs):
 
 
 def test_two_sub_env_loop_matches_one_env(two_envs):
-    """The batched loop (the gpu executor's, here on CPU sub-envs) gives each rollout what one env gives."""
+    """The batched loop (the gpu executor's, here on CPU sub-envs) gives each rollout what one env gives
+    (the one-sub-env loop of the serial and workers executors, `RolloutLoop._run_one`)."""
     from roboreel.policies.reference import RandomPolicy
 
     envs, bank, _ = two_envs

@@ -15,7 +15,10 @@ torch and leaves the caches cold (measured here: a numpy call right after a step
 what it costs warm, as after an 8 MB sweep), so each numpy or torch call per step, however
 cheap alone, costs tens of microseconds, and what the loop touches is evicted from the next
 step's working set in turn. Per step the loop pops one action row, hashes it in place and
-hands it to the env; a chunk is checked once, when it arrives.
+hands it to the env; a chunk is checked once, when it arrives. With one sub-env (the serial and
+workers executors) the phases run one a turn without the batch's per-step dict and lists: 1.5 %
+of a random pick_cube rollout's CPU time (scripts/bench_runner.py), for the same records (tested
+against two sub-envs).
 """
 
 from __future__ import annotations
@@ -89,7 +92,7 @@ def split_chunks(chunks, n: int) -> list:
     In a list, an entry may be the exception one sub-env's episode raised (that rollout alone
     becomes a `policy_error`; the others go on).
     """
-    if isinstance(chunks, list | tuple):
+    if isinstance(chunks, (list, tuple)):  # noqa: UP038  (a tuple of types: a union is slower to test)
         arrs = [c if isinstance(c, BaseException) else _as_rows(c) for c in chunks]
     else:
         arr = _as_rows(chunks)
@@ -103,8 +106,9 @@ def split_chunks(chunks, n: int) -> list:
 
 def chunk_problem(chunk: np.ndarray) -> str | None:
     """Why one sub-env's chunk cannot be executed, or None."""
-    if chunk.ndim != 2 or chunk.shape[0] < 1 or chunk.shape[1] != ACTION_DIM:
-        return f"policy returned a chunk of shape {chunk.shape} for this sub-env ((T, 8) with T >= 1 expected)"
+    shape = chunk.shape
+    if len(shape) != 2 or shape[0] < 1 or shape[1] != ACTION_DIM:
+        return f"policy returned a chunk of shape {shape} for this sub-env ((T, 8) with T >= 1 expected)"
     # A short chunk is checked in Python: one tolist() where isfinite + all is two ufunc calls, each
     # some 30 us right after an env step (cold caches); a long one, rarer, in numpy.
     finite = all(map(math.isfinite, chunk.ravel().tolist())) if chunk.size <= 256 else np.isfinite(chunk).all()
@@ -140,12 +144,36 @@ class RolloutLoop:
         """Yield (spec, outcome) for each planned rollout as it finishes."""
         pending, slots = deque(specs), [None] * self.envs.num_envs
         done = self._done = []  # what a phase finished, handed out before the next phase runs
+        if len(slots) == 1 and hasattr(self.envs, "step_one"):
+            yield from self._run_one(pending, slots)
+            return
         while pending or slots.count(None) < len(slots):
             for phase in (self._start, self._ask, self._step):  # each (slots, pending)
                 phase(slots, pending)
                 if done:  # out before anything can stop the job (NotAttempted): no record is lost
                     yield from done
                     done.clear()
+
+    def _run_one(self, pending, slots) -> Iterator[tuple[RolloutSpec, Outcome]]:
+        """`run` for one sub-env (the serial and workers executors): the same phases in the same
+        order, one a turn, and a step without the batch's per-step dicts and lists (what the loop
+        touches between two env steps is what the runner/bare-loop benchmark prices)."""
+        done, step, first = self._done, self.envs.step_one, [0]
+        while pending or slots[0] is not None:
+            slot = slots[0]
+            if slot is None:
+                self._start(slots, pending)
+            elif not slot.queue:
+                self._ask(slots, pending, first)
+            else:
+                action = slot.queue.popleft()
+                res = step(0, action)
+                if self.recorder is not None and not isinstance(res, BaseException):
+                    self.recorder.capture([0])
+                self._stepped(slots, 0, action, res)
+            if done:
+                yield from done
+                done.clear()
 
     def _start(self, slots, pending) -> None:
         if not pending or None not in slots:
@@ -175,14 +203,16 @@ class RolloutLoop:
             for i in idx:
                 self._done.append(self._end(slots, i, "policy_error", error_text(exc)))
 
-    def _ask(self, slots, _pending) -> None:
-        need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
-        if not need:
-            return
+    def _ask(self, slots, _pending, need: list[int] | None = None) -> None:
+        """Ask the policy for the sub-envs whose queue ran dry (`need`, when the caller knows them)."""
+        if need is None:
+            need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
+            if not need:
+                return
         prev = np.stack([slots[i].prev for i in need]) if self._proprio else None
         t0 = time.perf_counter()
         try:
-            obs = self.envs.observe(need, self.wants, prev)
+            obs = self.envs.observe(need, self.wants, prev) if self.wants else {}  # a blind policy: nothing to read
         except Exception as exc:  # noqa: BLE001
             self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in need)
             return
@@ -227,19 +257,23 @@ class RolloutLoop:
         if self.recorder is not None:
             self.recorder.capture([i for i in step if not isinstance(results[i], BaseException)])
         for i, action in step.items():
-            slot, res = slots[i], results[i]
-            if isinstance(res, BaseException):
-                self._done.append(self._end(slots, i, "env_error", error_text(res)))
-                continue
-            success, terminated, truncated = res
-            slot.hasher.update(action)  # the row's float32 bytes (C-contiguous: split_chunks made it so)
-            if self._proprio:
-                slot.prev = action.copy()
-            out = slot.out
-            out.steps += 1
-            out.success_once |= success
-            if (terminated and self.stop_on_success) or truncated:
-                self._done.append(self._end(slots, i, None, None))
+            self._stepped(slots, i, action, results[i])
+
+    def _stepped(self, slots, i: int, action: np.ndarray, res) -> None:
+        """Book sub-env i's step with `action`: res is (success, terminated, truncated) or what it raised."""
+        if isinstance(res, BaseException):
+            self._done.append(self._end(slots, i, "env_error", error_text(res)))
+            return
+        slot = slots[i]
+        success, terminated, truncated = res
+        slot.hasher.update(action)  # the row's float32 bytes (C-contiguous: split_chunks made it so)
+        if self._proprio:
+            slot.prev = action.copy()
+        out = slot.out
+        out.steps += 1
+        out.success_once |= success
+        if (terminated and self.stop_on_success) or truncated:
+            self._done.append(self._end(slots, i, None, None))
 
     def _end(self, slots, i: int, reason: str | None, error: str | None) -> tuple[RolloutSpec, Outcome]:
         slot = slots[i]

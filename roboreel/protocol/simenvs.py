@@ -142,17 +142,19 @@ class CPUEnvs:
     def step(self, actions: dict[int, np.ndarray]) -> dict:
         """Step sub-env i with actions[i], for each i given; {i: (success, terminated, truncated)}, or
         the exception a sub-env raised (its rollout alone becomes an env_error). Others do not move."""
-        out: dict = {}
-        for i, action in actions.items():
-            try:
-                self._obs[i], _, terminated, truncated, self._info[i] = self.envs[i].step(action)
-                # ManiSkill's terminated is success | fail (sapien_env.step), so success is read only
-                # when terminated: one torch-to-bool a step fewer (~30 us on cold caches)
-                terminated = bool(terminated)
-                out[i] = (terminated and bool(self._info[i]["success"]), terminated, bool(truncated))
-            except Exception as exc:  # noqa: BLE001  (recorded, the other sub-envs go on)
-                out[i] = exc
-        return out
+        return {i: self.step_one(i, action) for i, action in actions.items()}
+
+    def step_one(self, i: int, action: np.ndarray):
+        """Step sub-env i alone: (success, terminated, truncated), or the exception it raised."""
+        try:
+            self._obs[i], _, terminated, truncated, self._info[i] = self.envs[i].step(action)
+            # ManiSkill's terminated is success | fail (sapien_env.step), so success is read only
+            # when terminated: one torch-to-bool a step fewer (~30 us on cold caches)
+            if terminated:
+                return bool(self._info[i]["success"]), True, bool(truncated)
+            return False, False, bool(truncated)
+        except Exception as exc:  # noqa: BLE001  (recorded, the other sub-envs go on)
+            return exc
 
     def final_success(self, i: int) -> bool:
         return bool(self._info[i].get("success", False))

@@ -262,6 +262,13 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, list, float, float, floa
     return ratios, cpu_ratios, total["runner"], total["bare"], total["runner_cpu"], total["bare_cpu"]
 
 
+def mean_sem(ratios) -> str:
+    """'mean +- SEM' of per-pair ratios: how far this VM's drift leaves the mean uncertain."""
+    from scipy import stats
+
+    return f"{np.mean(ratios):8.3f} +- {stats.sem(ratios):.3f}"
+
+
 def section_overhead(args) -> tuple[list, list]:
     from roboreel.protocol.worker import build, build_env, freeze_gc
 
@@ -320,6 +327,7 @@ def section_overhead(args) -> tuple[list, list]:
            f"{'':34s}{'runner':>10s}{'bare loop':>12s}{'ratio':>8s}",
            f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
+           f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(ratios)}",
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
     pair_ratios, cpu_ratios, p_run, p_bare, c_run, c_bare = rollout_pairs(cfg, bank, args.pairs)
     q1, med, q3 = np.percentile(pair_ratios, [25, 50, 75])
@@ -327,8 +335,10 @@ def section_overhead(args) -> tuple[list, list]:
     one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
             f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
             f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
+           f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(ratios)}",
             f"{'thread CPU time, all pairs (s)':34s}{c_run:10.3f}{c_bare:12.3f}{c_run / c_bare:8.3f}",
-            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)"]
+            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)",
+            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(cpu_ratios)}"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",

@@ -209,6 +209,19 @@ def test_table_tex_cells_and_footnotes(nd_results):
     assert "Robot rendered with its collision meshes as visuals." in tex
 
 
+def test_a_preset_note_only_for_rows_that_have_one(tmp_path):
+    """A learned row's preset and weights are footnoted; a reference row beside it (no preset) is not."""
+    _write_policy(tmp_path, "PD-clean", "tiny", "pose_defined")
+    _write_policy(tmp_path, "PD-clean", "random", "reference", display_name="Random")
+    _cell(tmp_path, "PD-clean", "tiny", "pick_cube", [5, 5, 5], preset="tiny",
+          versions={"policy_checkpoint_sha256": "ab" * 32, "policy_weights": "random init"})
+    _cell(tmp_path, "PD-clean", "random", "pick_cube", [1, 1, 1], preset=None)
+    aggregate_results(tmp_path, charts=False)
+    tex = (tmp_path / "PD" / "table.tex").read_text()  # the PD settings share one table
+    assert "TINY: the tiny preset, not the paper's size; trained here from random init." in tex
+    assert "Random:" not in tex and "nan" not in tex
+
+
 def test_missing_cell_shows_dashes(tmp_path):
     _write_policy(tmp_path, "WD", "a", "implicit")
     _write_policy(tmp_path, "WD", "b", "implicit", tasks=["pick_cube"])

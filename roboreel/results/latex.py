@@ -275,8 +275,9 @@ def _learned_notes(evaluated: pd.DataFrame) -> list[str]:
     """One note per learned row whose size or weights are not the paper's."""
     notes = []
     for name, rows in evaluated.groupby("display_name", sort=False):
-        preset = next((p for p in rows.get("preset", []) if p), None)
-        weights = next((w for w in rows.get("weights", []) if w), None)
+        # a row without a preset or weights (a reference policy) reads NaN there, which is truthy
+        preset = next((p for p in rows.get("preset", []) if isinstance(p, str) and p), None)
+        weights = next((w for w in rows.get("weights", []) if isinstance(w, str) and w), None)
         parts = [f"the {escape_latex(str(preset))} preset, not the paper's size"] if preset else []
         if weights:
             parts.append(f"trained here from {escape_latex(str(weights))}" if weights == "random init"

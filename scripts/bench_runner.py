@@ -5,7 +5,9 @@ tests), and written to results/bench/runner.txt with --out:
 
 1. runner vs a bare ManiSkill loop: pick_cube, state-only random policy, the same bank
    entries and the same actions (the random policy's, seeded per entry), in blocks of
-   rollouts on envs of their own, and in pairs of single rollouts on one env;
+   rollouts on envs of their own, and in pairs of single rollouts on one env, with the
+   actions asked one step a call (the worst case: each step pays the policy contract) and 8
+   steps a call (a chunking policy; the same actions, drawn from the same stream);
 2. serial vs `eval.executor=workers eval.workers=2` in rollouts per minute, for a
    state-only policy and a two-camera one (random actions, front + hand rendered), with
    the worker pool already started (a multirun starts it once) and from cold;
@@ -74,16 +76,18 @@ def run_job(*overrides) -> tuple[float, list, float]:
         return elapsed, session.records.records, r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime
 
 
-def bare_steps(env, entry) -> int:
+def bare_steps(env, entry, chunk: int = 1) -> int:
     """One bare random rollout from an already restored `entry`, seeded by it (the random policy's
-    actions): its number of steps."""
+    actions, drawn `chunk` steps at a time as the policy draws them: the same stream either way):
+    its number of steps."""
     space, n = env.action_space, 0
     rng = np.random.default_rng(entry.seed)
     while True:
-        _, _, terminated, truncated, _ = env.step(rng.uniform(space.low, space.high, size=(1, 8)).astype(np.float32)[0])
-        n += 1
-        if terminated or truncated:
-            return n
+        for action in rng.uniform(space.low, space.high, size=(chunk, 8)).astype(np.float32):
+            _, _, terminated, truncated, _ = env.step(action)
+            n += 1
+            if terminated or truncated:
+                return n
 
 
 def bare_loop(env, bank, rollouts: int, restores: list | None = None) -> tuple[float, int]:
@@ -220,7 +224,7 @@ def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
     return elapsed, log.records, build_s
 
 
-def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, list, float, float, float, float]:
+def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[list, list, float, float, float, float]:
     """One rollout through the runner, then the same entry by the bare loop on the runner's own env
     (order alternating), `pairs` times: (per-pair wall ratios, per-pair CPU ratios, runner s, bare s,
     runner CPU s, bare CPU s). A pair takes under a second, shorter than the VM's drift; one env, so
@@ -231,6 +235,8 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, list, float, float, floa
     from roboreel.protocol.records import RecordLog
     from roboreel.protocol.worker import RolloutWorker
 
+    cfg = compose(*FAST, "policy=random", f"policy.model.chunk={chunk}",
+                  f"task.max_episode_steps={cfg.task.max_episode_steps}") if chunk != 1 else cfg
     worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
     env = worker.envs.envs[0]
     ratios, cpu_ratios, total = [], [], dict(runner=0.0, bare=0.0, runner_cpu=0.0, bare_cpu=0.0)
@@ -248,7 +254,7 @@ def rollout_pairs(cfg, bank, pairs: int) -> tuple[list, list, float, float, floa
                 else:
                     entry = bank.entry(spec.bank_entry)
                     restore(env, entry)
-                    steps = bare_steps(env, entry)
+                    steps = bare_steps(env, entry, chunk)
                 times[which], cpu[which] = time.perf_counter() - t0, time.thread_time() - c0
             assert record.steps == steps  # the same episode
             if k:  # the first pair warms both up
@@ -335,10 +341,18 @@ def section_overhead(args) -> tuple[list, list]:
     one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
             f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
             f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
-           f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(ratios)}",
+            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(pair_ratios)}",
             f"{'thread CPU time, all pairs (s)':34s}{c_run:10.3f}{c_bare:12.3f}{c_run / c_bare:8.3f}",
             f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)",
             f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(cpu_ratios)}"]
+    # A learned policy answers a chunk a call: the same random actions drawn 8 steps a call (one
+    # stream, so the same episodes) price the per-call policy contract apart from the per-step loop.
+    _, cpu8, _, _, c8_run, c8_bare = rollout_pairs(cfg, bank, args.pairs, chunk=8)
+    c1, cmed, c3 = np.percentile(cpu8, [25, 50, 75])
+    one += [f"  and {len(cpu8)} pairs with the same actions drawn 8 steps a call (a policy answering 8-step chunks):",
+            f"{'thread CPU time, all pairs (s)':34s}{c8_run:10.3f}{c8_bare:12.3f}{c8_run / c8_bare:8.3f}",
+            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)",
+            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(cpu8)}"]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",

@@ -37,6 +37,30 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
     assert hasattr(model, "act") and hasattr(model, "cameras")
 
 
+def test_the_parent_knows_which_policies_watch_the_demo(compose):
+    """A run renders its missing stand-in demos once, before any worker builds the policy, so it
+    asks the config (`executors.watches_demo`); that must say what the built policy's `uses_demo`
+    says. Found wrong: the expert SeeDo row rendered 20 WD demos it never reads (15 min here), and
+    the video pi0.5 rows left them to each worker. Every row that builds without weights (pi0.5
+    through its served back end, which connects only when asked)."""
+    from roboreel.policies.base import as_batched
+    from roboreel.protocol.executors import watches_demo
+
+    watching = {}
+    for policy in POLICIES:
+        cfg = compose(f"policy={policy}")
+        if cfg.policy.get("backend"):
+            cfg = compose(f"policy={policy}", "policy.backend=openpi")
+        elif cfg.policy.get("checkpoint"):
+            continue  # a learned row: building it needs its weights
+        built = as_batched(instantiate(cfg.policy.model))
+        assert watches_demo(cfg) == built.uses_demo, policy
+        watching[policy] = built.uses_demo
+        built.close()
+    assert watching["seedo_expert"] is False and watching["seedo"] is True and watching["oracle"] is False
+    assert watching["vid_pi05_uniform"] and watching["vlm_pi05"] and not watching["expert_pi05"]
+
+
 def test_task_configs_match_registered_tasks(compose):
     from roboreel.tasks import TASKS
 

@@ -27,3 +27,12 @@ def make_policy(backend: str = "torch", **kwargs):
 
         return Pi05Policy(**{k: v for k, v in kwargs.items() if k not in SERVED_ONLY})
     raise ValueError(f"unknown pi0.5 backend {backend!r}; known: {', '.join(BACKENDS)}")
+
+
+def _watches(model) -> bool:
+    from baselines.pi05.inputs import watches
+
+    return watches(model)
+
+
+make_policy.watches = _watches  # told from the config, before the model is loaded (executors.watches_demo)

@@ -69,6 +69,15 @@ def state_vector(proprio: np.ndarray, parts: Sequence[str]) -> np.ndarray:
     return np.concatenate([proprio[..., PROPRIO_LAYOUT[p]] for p in parts], axis=-1)
 
 
+def watches(model) -> bool:
+    """Whether a pi0.5 row built from `model` (its config's `model` node) watches the demo: it is
+    shown demo frames, or the VLM writes its instruction from the video. The torch back end drops
+    the frames of a checkpoint trained without video, so this may render demos it then does not
+    read, never the other way round."""
+    prompt = model.get("prompt") or {}
+    return model.get("demo") is not None or prompt.get("source", "fixed") == "instruction"
+
+
 @dataclass
 class Prompt:
     """Where the language prompt comes from.

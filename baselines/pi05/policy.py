@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from baselines.pi05.inputs import DemoFrames, Prompt
+from baselines.pi05.inputs import DemoFrames, Prompt, watches
 from baselines.pi05.net import Pi05Net
 from roboreel.policies.base import EnvSpec, Episode, Policy
 from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
@@ -40,6 +40,7 @@ class Pi05Policy(Policy):
     """
 
     observations = ("proprio", "images")
+    watches = classmethod(lambda cls, model: watches(model))  # the config's rule (inputs.watches)
 
     def __init__(self, checkpoint: str, name: str = "pi05", condition: str = "ND", prompt: Prompt | None = None,
                  demo: DemoFrames | None = None, execute_steps: int | None = None,

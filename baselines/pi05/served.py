@@ -21,7 +21,7 @@ import json
 
 import numpy as np
 
-from baselines.pi05.inputs import DemoFrames, Prompt, state_vector
+from baselines.pi05.inputs import DemoFrames, Prompt, state_vector, watches
 from roboreel.policies.base import ACTION_DIM, EnvSpec, Policy
 from roboreel.training.data import resize_images
 
@@ -76,6 +76,7 @@ class ServedPi05Policy(Policy):
     """
 
     observations = ("proprio", "images")
+    watches = classmethod(lambda cls, model: watches(model))  # the config's rule (inputs.watches)
 
     def __init__(self, uri: str = "ws://localhost:8000", api_key: str | None = None,
                  connect_timeout_s: float = 10.0, timeout_s: float = 30.0,

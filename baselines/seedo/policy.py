@@ -68,6 +68,11 @@ class SeeDoPolicy(Policy):
         self.uses_demo = planner == "vlm"
         self.runs: dict[int, _Run] = {}
 
+    @classmethod
+    def watches(cls, model) -> bool:
+        """The VLM planner watches the video; the expert plan is written from the task (no demo rendered)."""
+        return model.get("planner", "vlm") == "vlm"
+
     def setup(self, spec: EnvSpec) -> None:
         super().setup(spec)
         if not spec.objects:

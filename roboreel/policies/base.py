@@ -119,6 +119,13 @@ class Policy:
     privileged: bool = False
     uses_demo: bool = False
 
+    @classmethod
+    def watches(cls, model) -> bool:
+        """Whether a policy built from `model` (its config's `model` node) watches the demo, told
+        before it is built (the parent renders missing stand-ins once, for every worker). A policy
+        whose config decides `uses_demo` overrides this with the same rule."""
+        return cls.uses_demo
+
     def setup(self, spec: EnvSpec) -> None:
         """Once per run, before the first `reset`."""
         self.spec = spec
@@ -153,6 +160,13 @@ class SimplePolicy:
     observations: tuple[str, ...] = ("proprio",)
     privileged: bool = False
     uses_demo: bool = False
+
+    @classmethod
+    def watches(cls, model) -> bool:
+        """Whether a policy built from `model` (its config's `model` node) watches the demo, told
+        before it is built (the parent renders missing stand-ins once, for every worker). A policy
+        whose config decides `uses_demo` overrides this with the same rule."""
+        return cls.uses_demo
 
     def reset(self, episode: Episode) -> None:
         """Start an episode."""

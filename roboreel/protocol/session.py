@@ -157,7 +157,7 @@ class RunSession:
         A policy that does not watch the video (oracle, random, zero) is still paired with
         its demo ids in the records, but no demo is rendered or decoded for it.
         """
-        if not keys or not executors.policy_class_attr(self.cfg, "uses_demo"):
+        if not keys or not executors.watches_demo(self.cfg):
             return
         for task, ids in keys.items():
             demos = build(self.cfg.demos, task=task, condition=self.cfg.suite.demo_condition)

@@ -40,7 +40,7 @@ class Pi05Policy(Policy):
     """
 
     observations = ("proprio", "images")
-    watches = classmethod(lambda cls, model: watches(model))  # the config's rule (inputs.watches)
+    watches = staticmethod(watches)  # the config's rule (inputs.watches), told before it is built
 
     def __init__(self, checkpoint: str, name: str = "pi05", condition: str = "ND", prompt: Prompt | None = None,
                  demo: DemoFrames | None = None, execute_steps: int | None = None,

@@ -76,7 +76,7 @@ class ServedPi05Policy(Policy):
     """
 
     observations = ("proprio", "images")
-    watches = classmethod(lambda cls, model: watches(model))  # the config's rule (inputs.watches)
+    watches = staticmethod(watches)  # the config's rule (inputs.watches), told before it is built
 
     def __init__(self, uri: str = "ws://localhost:8000", api_key: str | None = None,
                  connect_timeout_s: float = 10.0, timeout_s: float = 30.0,

@@ -104,6 +104,13 @@ class NotAttempted(RuntimeError):
     """
 
 
+def _watches(cls, model) -> bool:
+    """Whether a policy built from `model` (its config's `model` node) watches the demo, told
+    before it is built (the parent renders missing stand-ins once, for every worker): `uses_demo`.
+    A policy whose config decides `uses_demo` overrides this with the same rule."""
+    return cls.uses_demo
+
+
 class Policy:
     """The batched contract (see the module docstring).
 
@@ -119,12 +126,7 @@ class Policy:
     privileged: bool = False
     uses_demo: bool = False
 
-    @classmethod
-    def watches(cls, model) -> bool:
-        """Whether a policy built from `model` (its config's `model` node) watches the demo, told
-        before it is built (the parent renders missing stand-ins once, for every worker). A policy
-        whose config decides `uses_demo` overrides this with the same rule."""
-        return cls.uses_demo
+    watches = classmethod(_watches)
 
     def setup(self, spec: EnvSpec) -> None:
         """Once per run, before the first `reset`."""
@@ -161,12 +163,7 @@ class SimplePolicy:
     privileged: bool = False
     uses_demo: bool = False
 
-    @classmethod
-    def watches(cls, model) -> bool:
-        """Whether a policy built from `model` (its config's `model` node) watches the demo, told
-        before it is built (the parent renders missing stand-ins once, for every worker). A policy
-        whose config decides `uses_demo` overrides this with the same rule."""
-        return cls.uses_demo
+    watches = classmethod(_watches)
 
     def reset(self, episode: Episode) -> None:
         """Start an episode."""

@@ -268,11 +268,14 @@ def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[list, list, fl
     return ratios, cpu_ratios, total["runner"], total["bare"], total["runner_cpu"], total["bare_cpu"]
 
 
-def mean_sem(ratios) -> str:
-    """'mean +- SEM' of per-pair ratios: how far this VM's drift leaves the mean uncertain."""
+def per_pair(ratios) -> list[str]:
+    """The per-pair ratios' median (quartiles) and mean +- SEM lines: how far this VM's drift
+    leaves the ratio uncertain."""
     from scipy import stats
 
-    return f"{np.mean(ratios):8.3f} +- {stats.sem(ratios):.3f}"
+    q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+    return [f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
+            f"{'per pair: mean +- SEM':34s}{'':22s}{np.mean(ratios):8.3f} +- {stats.sem(ratios):.3f}"]
 
 
 def section_overhead(args) -> tuple[list, list]:
@@ -324,7 +327,6 @@ def section_overhead(args) -> tuple[list, list]:
         runner_t.append(t_run)
         bare_t.append(t_bare)
         ratios.append(t_run / t_bare)
-    q1, med, q3 = np.percentile(ratios, [25, 50, 75])
     t_run, t_bare = sum(runner_t), sum(bare_t)
     per = t_bare / (block * len(bare_t))
     one = [f"1. pick_cube, state-only random policy: {len(ratios)} pairs of {block}-rollout blocks x "
@@ -332,27 +334,20 @@ def section_overhead(args) -> tuple[list, list]:
            f"policy build, {build_s:.1f} s once a run, apart)",
            f"{'':34s}{'runner':>10s}{'bare loop':>12s}{'ratio':>8s}",
            f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
-           f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
-           f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(ratios)}",
+           *per_pair(ratios),
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
     pair_ratios, cpu_ratios, p_run, p_bare, c_run, c_bare = rollout_pairs(cfg, bank, args.pairs)
-    q1, med, q3 = np.percentile(pair_ratios, [25, 50, 75])
-    c1, cmed, c3 = np.percentile(cpu_ratios, [25, 50, 75])
     one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
             f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
-            f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
-            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(pair_ratios)}",
+            *per_pair(pair_ratios),
             f"{'thread CPU time, all pairs (s)':34s}{c_run:10.3f}{c_bare:12.3f}{c_run / c_bare:8.3f}",
-            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)",
-            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(cpu_ratios)}"]
+            *per_pair(cpu_ratios)]
     # A learned policy answers a chunk a call: the same random actions drawn 8 steps a call (one
     # stream, so the same episodes) price the per-call policy contract apart from the per-step loop.
     _, cpu8, _, _, c8_run, c8_bare = rollout_pairs(cfg, bank, args.pairs, chunk=8)
-    c1, cmed, c3 = np.percentile(cpu8, [25, 50, 75])
     one += [f"  and {len(cpu8)} pairs with the same actions drawn 8 steps a call (a policy answering 8-step chunks):",
             f"{'thread CPU time, all pairs (s)':34s}{c8_run:10.3f}{c8_bare:12.3f}{c8_run / c8_bare:8.3f}",
-            f"{'per pair: median (quartiles)':34s}{'':22s}{cmed:8.3f}   ({c1:.3f}-{c3:.3f}; target <= 1.02)",
-            f"{'per pair: mean +- SEM':34s}{'':22s}{mean_sem(cpu8)}"]
+            *per_pair(cpu8)]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",

@@ -45,7 +45,7 @@ class Job:
 
 
 def policy_class_attr(cfg: DictConfig, name: str, default=False):
-    """A class attribute of the configured policy (privileged) without building it."""
+    """A class attribute of the configured policy (privileged, watches) without building it."""
     try:
         target = get_object(cfg.policy.model._target_)
     except Exception:  # noqa: BLE001  (a factory function, or a bad target the build will report)
@@ -56,12 +56,8 @@ def policy_class_attr(cfg: DictConfig, name: str, default=False):
 def watches_demo(cfg: DictConfig) -> bool:
     """Whether the configured policy watches the demo, told from its config without building it:
     the target's `watches(model)` (a factory function carries one as an attribute)."""
-    try:
-        target = get_object(cfg.policy.model._target_)
-    except Exception:  # noqa: BLE001  (a bad target the build will report)
-        return False
-    watches = getattr(target, "watches", None)
-    return bool(watches(cfg.policy.model)) if callable(watches) else bool(getattr(target, "uses_demo", False))
+    watches = policy_class_attr(cfg, "watches", None)
+    return bool(watches(cfg.policy.model)) if callable(watches) else bool(policy_class_attr(cfg, "uses_demo"))
 
 
 def resolve_workers(value, todo: int) -> int:

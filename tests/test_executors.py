@@ -143,15 +143,18 @@ def test_two_sub_env_loop_matches_one_env(two_envs):
 
 
 def test_chunks_in_any_layout_execute_and_hash_as_plain_float32(two_envs):
-    """The loop hashes each action row in place and hands it to the env as it is: a chunk that is
-    Fortran-ordered, read-only, float64 or a nested list is made a plain float32 array first, so
-    the actions, their digest and the final state are those of the plain chunk."""
+    """A chunk that is Fortran-ordered, read-only, float64, a nested list, or the policy's one array
+    overwritten for each new chunk executes as the plain float32 chunk: the same final state, and
+    an action digest that is the sha256 of the float32 rows executed (30 steps of 7-step chunks:
+    the last chunk's 5 unexecuted rows are not in it)."""
+    import hashlib
+
     from roboreel.policies.reference import RandomPolicy
 
     class Layout(RandomPolicy):
         def __init__(self, form):
-            super().__init__(chunk=5)
-            self.form = form
+            super().__init__(chunk=7)
+            self.form, self.buffer = form, None
 
         def act(self, obs):
             chunk = super().act(obs)
@@ -159,12 +162,22 @@ def test_chunks_in_any_layout_execute_and_hash_as_plain_float32(two_envs):
                 return np.asfortranarray(chunk)
             if self.form == "readonly":
                 chunk.flags.writeable = False
+            if self.form == "reused":  # one output array, written over at each call
+                if self.buffer is None:
+                    self.buffer = chunk
+                self.buffer[...] = chunk
+                return self.buffer
             return chunk.astype(np.float64) if self.form == "float64" else chunk.tolist() if self.form == "list" else chunk
 
     envs, bank, _ = two_envs
     specs = [RolloutSpec(0, 0, 0, None), RolloutSpec(0, 1, 1, None)]
     outs = {form: _loop(envs, PerEnvPolicy(Layout(form)), bank, dict.fromkeys(range(2)), specs)
-            for form in ("plain", "fortran", "readonly", "float64", "list")}
+            for form in ("plain", "fortran", "readonly", "float64", "list", "reused")}
+    space = envs.spec("pick_cube", 30).action_space()
+    for s in specs:
+        rng = np.random.default_rng(bank.entry(s.bank_entry).seed)
+        rows = np.concatenate([rng.uniform(space.low, space.high, size=(7, 8)).astype(np.float32) for _ in range(5)])
+        assert outs["plain"][s].action_sha256 == hashlib.sha256(rows[:30].tobytes()).hexdigest()
     for form, out in outs.items():
         for s in specs:
             assert (out[s].action_sha256, out[s].final_state_sha256, out[s].steps) == (

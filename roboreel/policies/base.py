@@ -184,7 +184,8 @@ class SimplePolicy:
 
 
 def _chunk(actions) -> np.ndarray:
-    arr = np.asarray(actions, dtype=np.float32)
+    """An answer as a (T, 8) chunk; an array stays as it is (the rollout loop makes it float32)."""
+    arr = actions if type(actions) is np.ndarray else np.asarray(actions, dtype=np.float32)
     return arr[None] if arr.ndim == 1 else arr
 
 
@@ -211,8 +212,9 @@ class PerEnvPolicy(Policy):
             self.copies[int(i)].reset(ep)
 
     def act(self, obs: dict, env_idx):
-        if len(env_idx) == 1:  # one sub-env (the serial and workers executors), as a list: nothing to split
-            return [_chunk(self.copies[int(env_idx[0])].act(_row(obs, 0) if obs else {}))]
+        if len(self.copies) == 1:  # one sub-env (the serial and workers executors), as a list: nothing to split
+            chunk = self.copies[0].act(_row(obs, 0) if obs else {})
+            return [chunk if type(chunk) is np.ndarray and chunk.ndim == 2 else _chunk(chunk)]
         chunks = [_chunk(self.copies[int(i)].act(_row(obs, b))) for b, i in enumerate(env_idx)]
         if len({c.shape for c in chunks}) == 1:
             return np.stack(chunks)

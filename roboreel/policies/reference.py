@@ -23,9 +23,10 @@ class RandomPolicy(SimplePolicy):
     def reset(self, episode: Episode) -> None:
         self._rng = np.random.default_rng(episode.seed)
         self._low, self._high = episode.action_space.low, episode.action_space.high
+        self._size = (self.chunk, len(self._low))
 
     def act(self, obs: dict) -> np.ndarray:
-        return self._rng.uniform(self._low, self._high, size=(self.chunk, len(self._low))).astype(np.float32)
+        return self._rng.uniform(self._low, self._high, size=self._size).astype(np.float32)
 
 
 class ZeroMotionPolicy(SimplePolicy):

@@ -14,8 +14,8 @@ steps is as little as it can be. A ManiSkill CPU step runs through megabytes of 
 torch and leaves the caches cold (measured here: a numpy call right after a step costs 10-20x
 what it costs warm, as after an 8 MB sweep), so each numpy or torch call per step, however
 cheap alone, costs tens of microseconds, and what the loop touches is evicted from the next
-step's working set in turn. Per step the loop pops one action row, hashes it in place and
-hands it to the env; a chunk is checked once, when it arrives. With one sub-env (the serial and
+step's working set in turn. Per step the loop pops one action row and hands it to the env; a
+chunk is checked, and its bytes kept for the action digest, once, when it arrives. With one sub-env (the serial and
 workers executors) the phases run one a turn without the batch's per-step dict and lists: 1.5 %
 of a random pick_cube rollout's CPU time (scripts/bench_runner.py), for the same records (tested
 against two sub-envs).
@@ -24,12 +24,13 @@ against two sub-envs).
 from __future__ import annotations
 
 import hashlib
-import math
 import time
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from itertools import chain
+from math import isfinite
 
 import numpy as np
 
@@ -63,7 +64,7 @@ class _Slot:
     t0: float = field(default_factory=time.perf_counter)
     queue: deque = field(default_factory=deque)
     out: Outcome = field(default_factory=Outcome)
-    hasher: object = field(default_factory=hashlib.sha256)
+    sent: bytearray = field(default_factory=bytearray)  # the queued rows' float32 bytes, in order
     calls: int = 0
     latency: float = 0.0
 
@@ -74,15 +75,16 @@ def error_text(exc: BaseException) -> str:
 
 
 _F32 = np.dtype(np.float32)
+_ROW = ACTION_DIM * _F32.itemsize  # bytes of one action row
 
 
-def _as_rows(c) -> np.ndarray:
-    """A chunk as a writable C-contiguous float32 array: its rows are hashed in place and handed to
-    the env as they are (torch.from_numpy shares them). Already so, it is not touched."""
+def _as_rows(c) -> np.ndarray | BaseException:
+    """A chunk as a float32 array (what the env is handed and the action digest reads); already
+    one, it is not touched. An exception (what one sub-env's episode raised) passes through."""
     if type(c) is np.ndarray and c.dtype is _F32:
-        flags = c.flags
-        if flags.c_contiguous and flags.writeable:
-            return c
+        return c
+    if isinstance(c, BaseException):
+        return c
     return np.array(c, dtype=np.float32, order="C")
 
 
@@ -93,7 +95,7 @@ def split_chunks(chunks, n: int) -> list:
     becomes a `policy_error`; the others go on).
     """
     if isinstance(chunks, (list, tuple)):  # noqa: UP038  (a tuple of types: a union is slower to test)
-        arrs = [c if isinstance(c, BaseException) else _as_rows(c) for c in chunks]
+        arrs = list(map(_as_rows, chunks))
     else:
         arr = _as_rows(chunks)
         if arr.ndim != 3:
@@ -107,14 +109,13 @@ def split_chunks(chunks, n: int) -> list:
 def chunk_problem(chunk: np.ndarray) -> str | None:
     """Why one sub-env's chunk cannot be executed, or None."""
     shape = chunk.shape
-    if len(shape) != 2 or shape[0] < 1 or shape[1] != ACTION_DIM:
+    if len(shape) != 2 or shape[1] != ACTION_DIM or not shape[0]:
         return f"policy returned a chunk of shape {shape} for this sub-env ((T, 8) with T >= 1 expected)"
     # A short chunk is checked in Python: one tolist() where isfinite + all is two ufunc calls, each
     # some 30 us right after an env step (cold caches); a long one, rarer, in numpy.
-    finite = all(map(math.isfinite, chunk.ravel().tolist())) if chunk.size <= 256 else np.isfinite(chunk).all()
-    if not finite:
-        return "policy returned a non-finite action (NaN or inf) for this sub-env"
-    return None
+    if all(map(isfinite, chain(*chunk.tolist()))) if shape[0] <= 32 else np.isfinite(chunk).all():
+        return None
+    return "policy returned a non-finite action (NaN or inf) for this sub-env"
 
 
 class RolloutLoop:
@@ -156,21 +157,23 @@ class RolloutLoop:
 
     def _run_one(self, pending, slots) -> Iterator[tuple[RolloutSpec, Outcome]]:
         """`run` for one sub-env (the serial and workers executors): the same phases in the same
-        order, one a turn, and a step without the batch's per-step dicts and lists (what the loop
-        touches between two env steps is what the runner/bare-loop benchmark prices)."""
-        done, step, first = self._done, self.envs.step_one, [0]
+        order (an ask and the step it makes possible in one turn), without the batch's per-step
+        dicts and lists (what the loop touches between two env steps is what the runner/bare-loop
+        benchmark prices)."""
+        done, step, first, first_idx = self._done, self.envs.step_one, [0], self._env_idx([0])
         while pending or slots[0] is not None:
             slot = slots[0]
             if slot is None:
                 self._start(slots, pending)
-            elif not slot.queue:
-                self._ask(slots, pending, first)
             else:
-                action = slot.queue.popleft()
-                res = step(0, action)
-                if self.recorder is not None and not isinstance(res, BaseException):
-                    self.recorder.capture([0])
-                self._stepped(slots, 0, action, res)
+                if not slot.queue:
+                    self._ask(slots, pending, first, first_idx)
+                if slot.queue:  # else the ask ended the rollout (a policy error): no step
+                    action = slot.queue.popleft()
+                    res = step(0, action)
+                    if self.recorder is not None and not isinstance(res, BaseException):
+                        self.recorder.capture([0])
+                    self._stepped(slots, 0, action, res)
             if done:
                 yield from done
                 done.clear()
@@ -203,8 +206,9 @@ class RolloutLoop:
             for i in idx:
                 self._done.append(self._end(slots, i, "policy_error", error_text(exc)))
 
-    def _ask(self, slots, _pending, need: list[int] | None = None) -> None:
-        """Ask the policy for the sub-envs whose queue ran dry (`need`, when the caller knows them)."""
+    def _ask(self, slots, _pending, need: list[int] | None = None, env_idx: np.ndarray | None = None) -> None:
+        """Ask the policy for the sub-envs whose queue ran dry (`need`, and its `env_idx` array, when
+        the caller knows them)."""
         if need is None:
             need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
             if not need:
@@ -217,7 +221,7 @@ class RolloutLoop:
             self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in need)
             return
         try:
-            chunks = split_chunks(self.policy.act(obs, self._env_idx(need)), len(need))
+            chunks = split_chunks(self.policy.act(obs, self._env_idx(need) if env_idx is None else env_idx), len(need))
         except NotAttempted:
             raise
         except Exception as exc:  # noqa: BLE001
@@ -227,15 +231,16 @@ class RolloutLoop:
         for i, chunk in zip(need, chunks, strict=True):
             slot = slots[i]
             slot.calls, slot.latency = slot.calls + 1, slot.latency + dt
-            if isinstance(chunk, NotAttempted):
-                raise chunk
             if isinstance(chunk, BaseException):
+                if isinstance(chunk, NotAttempted):
+                    raise chunk
                 self._done.append(self._end(slots, i, "policy_error", error_text(chunk)))
                 continue
             problem = chunk_problem(chunk)
             if problem:
                 self._done.append(self._end(slots, i, "policy_error", f"ValueError: {problem}"))
             else:
+                slot.sent += chunk.tobytes()  # a copy: the policy may reuse its array for the next chunk
                 slot.queue.extend(chunk)
 
     def _env_idx(self, idx: list[int]) -> np.ndarray:
@@ -266,7 +271,6 @@ class RolloutLoop:
             return
         slot = slots[i]
         success, terminated, truncated = res
-        slot.hasher.update(action)  # the row's float32 bytes (C-contiguous: split_chunks made it so)
         if self._proprio:
             slot.prev = action.copy()
         out = slot.out
@@ -284,7 +288,7 @@ class RolloutLoop:
             out.failure_reason = "timeout"
         out.progress = self._safe(lambda: self.envs.progress(i), {})
         out.final_state_sha256 = self._safe(lambda: self.envs.final_state_sha256(i), None)
-        out.action_sha256 = slot.hasher.hexdigest()
+        out.action_sha256 = hashlib.sha256(memoryview(slot.sent)[: out.steps * _ROW]).hexdigest()  # the rows executed
         out.latency_ms = round(1e3 * slot.latency / slot.calls, 3) if slot.calls else None
         out.policy_info = self._safe(lambda: dict(self.policy.episode_info(np.asarray([i]))[0]), {})
         out.seconds = round(time.perf_counter() - slot.t0, 4)

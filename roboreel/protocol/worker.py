@@ -8,7 +8,6 @@ executor never changes a record (tested).
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 import importlib.metadata
 import logging
@@ -174,7 +173,7 @@ class RolloutWorker:
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,
                 demo_id=spec.demo_id, demo_task=spec.demo_task, demo_mode=spec.demo_mode, demo_stand_in=self._stand_in.pop(spec.rollout, None),
-                **dataclasses.asdict(out), sim_backend=self.envs.sim_backend, num_envs=self.envs.num_envs,
+                **vars(out), sim_backend=self.envs.sim_backend, num_envs=self.envs.num_envs,
                 versions=dict(self.versions, bank_entry_sha256=self.bank.entry_sha256(spec.bank_entry)))
 
     def clip(self, rollout: int) -> Clip | None:

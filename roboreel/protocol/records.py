@@ -74,7 +74,7 @@ class RolloutRecord:
 
     def to_json(self) -> str:
         """One line of JSON (no newline), fields in declaration order."""
-        return json.dumps(vars(self), sort_keys=False, allow_nan=False)  # the fields: the dataclass sets no other attribute
+        return json.dumps(dataclasses.asdict(self), sort_keys=False, allow_nan=False)
 
     @classmethod
     def from_dict(cls, data: dict) -> RolloutRecord:

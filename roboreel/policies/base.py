@@ -213,8 +213,7 @@ class PerEnvPolicy(Policy):
 
     def act(self, obs: dict, env_idx):
         if len(self.copies) == 1:  # one sub-env (the serial and workers executors), as a list: nothing to split
-            chunk = self.copies[0].act(_row(obs, 0) if obs else {})
-            return [chunk if type(chunk) is np.ndarray and chunk.ndim == 2 else _chunk(chunk)]
+            return [_chunk(self.copies[0].act(_row(obs, 0) if obs else {}))]
         chunks = [_chunk(self.copies[int(i)].act(_row(obs, b))) for b, i in enumerate(env_idx)]
         if len({c.shape for c in chunks}) == 1:
             return np.stack(chunks)

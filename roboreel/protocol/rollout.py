@@ -160,14 +160,14 @@ class RolloutLoop:
         order (an ask and the step it makes possible in one turn), without the batch's per-step
         dicts and lists (what the loop touches between two env steps is what the runner/bare-loop
         benchmark prices)."""
-        done, step, first, first_idx = self._done, self.envs.step_one, [0], self._env_idx([0])
+        done, step, first = self._done, self.envs.step_one, [0]
         while pending or slots[0] is not None:
             slot = slots[0]
             if slot is None:
                 self._start(slots, pending)
             else:
                 if not slot.queue:
-                    self._ask(slots, pending, first, first_idx)
+                    self._ask(slots, pending, first)
                 if slot.queue:  # else the ask ended the rollout (a policy error): no step
                     action = slot.queue.popleft()
                     res = step(0, action)
@@ -206,9 +206,8 @@ class RolloutLoop:
             for i in idx:
                 self._done.append(self._end(slots, i, "policy_error", error_text(exc)))
 
-    def _ask(self, slots, _pending, need: list[int] | None = None, env_idx: np.ndarray | None = None) -> None:
-        """Ask the policy for the sub-envs whose queue ran dry (`need`, and its `env_idx` array, when
-        the caller knows them)."""
+    def _ask(self, slots, _pending, need: list[int] | None = None) -> None:
+        """Ask the policy for the sub-envs whose queue ran dry (`need`, when the caller knows them)."""
         if need is None:
             need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
             if not need:
@@ -221,7 +220,7 @@ class RolloutLoop:
             self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in need)
             return
         try:
-            chunks = split_chunks(self.policy.act(obs, self._env_idx(need) if env_idx is None else env_idx), len(need))
+            chunks = split_chunks(self.policy.act(obs, self._env_idx(need)), len(need))
         except NotAttempted:
             raise
         except Exception as exc:  # noqa: BLE001

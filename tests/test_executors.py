@@ -22,7 +22,7 @@ from roboreel.protocol.executors import ExecutorError
 from roboreel.protocol.lock import RunFileLocked
 from roboreel.protocol.pool import WorkerDied
 from roboreel.protocol.records import RolloutRecord, read_run_file
-from roboreel.protocol.rollout import RolloutLoop
+from roboreel.protocol.rollout import RolloutLoop, chunk_problem
 from roboreel.protocol.simenvs import CPUEnvs
 from roboreel.protocol.worker import RolloutWorker, build, build_env
 from roboreel.registry import UnknownNameError
@@ -182,6 +182,20 @@ def test_chunks_in_any_layout_execute_and_hash_as_plain_float32(two_envs):
         for s in specs:
             assert (out[s].action_sha256, out[s].final_state_sha256, out[s].steps) == (
                 outs["plain"][s].action_sha256, outs["plain"][s].final_state_sha256, 30), form
+
+
+def test_chunk_check_finds_every_non_finite_value_and_no_finite_one():
+    big = np.finfo(np.float32).max
+    finite = np.full((64, 8), big, np.float32)  # float32's largest, 512 of them: their sum is still finite
+    assert chunk_problem(finite, finite.tobytes()) is None
+    assert chunk_problem(-finite, (-finite).tobytes()) is None
+    for bad in ([np.nan], [np.inf], [-np.inf], [np.inf, -np.inf]):  # inf and -inf together: a NaN sum, still found
+        chunk = np.zeros((3, 8), np.float32)
+        chunk.flat[[5, 17][: len(bad)]] = bad
+        assert "non-finite" in chunk_problem(chunk, chunk.tobytes())
+    for shape in ((8,), (2, 7), (0, 8)):
+        chunk = np.zeros(shape, np.float32)
+        assert "shape" in chunk_problem(chunk, chunk.tobytes())
 
 
 def test_a_bad_chunk_fails_only_its_rollouts(compose, two_envs, tmp_path):

@@ -29,7 +29,6 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from itertools import chain
 from math import isfinite
 
 import numpy as np
@@ -62,11 +61,16 @@ class _Slot:
     spec: RolloutSpec
     prev: np.ndarray
     t0: float = field(default_factory=time.perf_counter)
-    queue: deque = field(default_factory=deque)
+    rows: Iterator = iter(())  # the current chunk's rows not yet executed (`left` of them): the queue
+    left: int = 0
     out: Outcome = field(default_factory=Outcome)
     sent: bytearray = field(default_factory=bytearray)  # the queued rows' float32 bytes, in order
     calls: int = 0
     latency: float = 0.0
+
+    def pop(self) -> np.ndarray:
+        self.left -= 1
+        return next(self.rows)
 
 
 def error_text(exc: BaseException) -> str:
@@ -106,14 +110,15 @@ def split_chunks(chunks, n: int) -> list:
     return arrs
 
 
-def chunk_problem(chunk: np.ndarray) -> str | None:
-    """Why one sub-env's chunk cannot be executed, or None."""
+def chunk_problem(chunk: np.ndarray, raw: bytes) -> str | None:
+    """Why one sub-env's chunk (float32, its bytes `raw`) cannot be executed, or None."""
     shape = chunk.shape
     if len(shape) != 2 or shape[1] != ACTION_DIM or not shape[0]:
         return f"policy returned a chunk of shape {shape} for this sub-env ((T, 8) with T >= 1 expected)"
-    # A short chunk is checked in Python: one tolist() where isfinite + all is two ufunc calls, each
-    # some 30 us right after an env step (cold caches); a long one, rarer, in numpy.
-    if all(map(isfinite, chain(*chunk.tolist()))) if shape[0] <= 32 else np.isfinite(chunk).all():
+    # The sum of its values, in double, is finite exactly when each one is (float32's largest cannot add
+    # up to an overflow): read from the bytes the digest keeps anyway, with no numpy call (each costs
+    # some 30 us right after an env step, on cold caches).
+    if isfinite(sum(memoryview(raw).cast("f"))):
         return None
     return "policy returned a non-finite action (NaN or inf) for this sub-env"
 
@@ -166,10 +171,10 @@ class RolloutLoop:
             if slot is None:
                 self._start(slots, pending)
             else:
-                if not slot.queue:
+                if not slot.left:
                     self._ask(slots, pending, first)
-                if slot.queue:  # else the ask ended the rollout (a policy error): no step
-                    action = slot.queue.popleft()
+                if slot.left:  # else the ask ended the rollout (a policy error): no step
+                    action = slot.pop()
                     res = step(0, action)
                     if self.recorder is not None and not isinstance(res, BaseException):
                         self.recorder.capture([0])
@@ -209,7 +214,7 @@ class RolloutLoop:
     def _ask(self, slots, _pending, need: list[int] | None = None) -> None:
         """Ask the policy for the sub-envs whose queue ran dry (`need`, when the caller knows them)."""
         if need is None:
-            need = [i for i, s in enumerate(slots) if s is not None and not s.queue]
+            need = [i for i, s in enumerate(slots) if s is not None and not s.left]
             if not need:
                 return
         prev = np.stack([slots[i].prev for i in need]) if self._proprio else None
@@ -235,12 +240,13 @@ class RolloutLoop:
                     raise chunk
                 self._done.append(self._end(slots, i, "policy_error", error_text(chunk)))
                 continue
-            problem = chunk_problem(chunk)
+            raw = chunk.tobytes()  # a copy: the policy may reuse its array for the next chunk
+            problem = chunk_problem(chunk, raw)
             if problem:
                 self._done.append(self._end(slots, i, "policy_error", f"ValueError: {problem}"))
             else:
-                slot.sent += chunk.tobytes()  # a copy: the policy may reuse its array for the next chunk
-                slot.queue.extend(chunk)
+                slot.sent += raw
+                slot.rows, slot.left = iter(chunk), len(chunk)
 
     def _env_idx(self, idx: list[int]) -> np.ndarray:
         """`idx` as the policy's `env_idx` array: made once a subset, read-only (shared between calls)."""
@@ -254,7 +260,7 @@ class RolloutLoop:
         return arr
 
     def _step(self, slots, _pending) -> None:
-        step = {i: s.queue.popleft() for i, s in enumerate(slots) if s is not None}
+        step = {i: s.pop() for i, s in enumerate(slots) if s is not None}
         if not step:
             return
         results = self.envs.step(step)

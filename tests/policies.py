@@ -113,6 +113,34 @@ class HistoryPolicy(Policy):
         return chunk
 
 
+class SharedBufferPolicy(Policy):
+    """Batched random policy answering sub-env 0 in 3-step chunks and the others in 7-step ones, so
+    they ask at different steps; `reuse=True` answers from one output array, written over at each call
+    (a pinned transfer buffer, say), which may hold rows another sub-env has not executed yet."""
+
+    observations = ()
+
+    def __init__(self, reuse: bool):
+        self.reuse = reuse
+
+    def setup(self, spec):
+        super().setup(spec)
+        self.buffer, self.rngs = np.zeros((spec.num_envs, 7, 8), np.float32), {}
+        self.low, self.high = spec.action_space().low, spec.action_space().high
+
+    def reset(self, episodes, env_idx):
+        for ep, i in zip(episodes, env_idx, strict=True):
+            self.rngs[int(i)] = np.random.default_rng(ep.seed)
+
+    def act(self, obs, env_idx):
+        out = []
+        for b, i in enumerate(env_idx):
+            t = 3 if i == 0 else 7
+            self.buffer[b, :t] = self.rngs[int(i)].uniform(self.low, self.high, size=(t, 8))
+            out.append(self.buffer[b, :t] if self.reuse else self.buffer[b, :t].copy())
+        return out
+
+
 class FlakyBatchPolicy(ZeroMotionPolicy):
     """Per-env policy whose chunk for the rollouts in `nan_on` holds a NaN."""
 

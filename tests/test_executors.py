@@ -184,6 +184,19 @@ def test_chunks_in_any_layout_execute_and_hash_as_plain_float32(two_envs):
                 outs["plain"][s].action_sha256, outs["plain"][s].final_state_sha256, 30), form
 
 
+def test_rows_waiting_in_a_queue_are_not_changed_by_the_policy_answering_another_sub_env(two_envs):
+    """A batched policy that writes each answer into one array it keeps executes as one answering
+    fresh arrays, though sub-env 1's 7-step chunk waits while sub-env 0 asks every 3 steps."""
+    from tests.policies import SharedBufferPolicy
+
+    envs, bank, _ = two_envs
+    specs = [RolloutSpec(0, i, i, None) for i in range(2)]
+    outs = [_loop(envs, SharedBufferPolicy(reuse), bank, dict.fromkeys(range(2)), specs) for reuse in (False, True)]
+    for s in specs:
+        assert (outs[1][s].action_sha256, outs[1][s].final_state_sha256, outs[1][s].steps) == (
+            outs[0][s].action_sha256, outs[0][s].final_state_sha256, 30)
+
+
 def test_chunk_check_finds_every_non_finite_value_and_no_finite_one():
     big = np.finfo(np.float32).max
     finite = np.full((64, 8), big, np.float32)  # float32's largest, 512 of them: their sum is still finite

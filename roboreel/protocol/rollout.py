@@ -246,7 +246,9 @@ class RolloutLoop:
                 self._done.append(self._end(slots, i, "policy_error", f"ValueError: {problem}"))
             else:
                 slot.sent += raw
-                slot.rows, slot.left = iter(chunk), len(chunk)
+                # Beside other sub-envs, the policy is called again before these rows are all executed,
+                # and may write its next answer over them: they are executed from a copy then.
+                slot.rows, slot.left = iter(chunk.copy() if len(slots) > 1 else chunk), len(chunk)
 
     def _env_idx(self, idx: list[int]) -> np.ndarray:
         """`idx` as the policy's `env_idx` array: made once a subset, read-only (shared between calls)."""

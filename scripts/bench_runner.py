@@ -23,7 +23,8 @@ tests), and written to results/bench/runner.txt with --out:
    between steps (the runner's own loop is one) costs the step on this machine;
 8. (with --sections callgrind; valgrind, minutes) section 1's two loops counted instead of
    timed: instructions and simulated L1 misses of the same rollouts under valgrind's
-   callgrind, which this VM's drifting clock does not move (no hardware counters here).
+   callgrind, which this VM's drifting clock does not move: for a machine whose PMU is not
+   exposed (section 1 counts in hardware where it is: scripts/hwcounters.py).
 
     python scripts/bench_runner.py [--rollouts 40] [--repeats 8] [--pairs 120] [--steps 280] [--sections ...] [--out results/bench/runner.txt]
 """
@@ -224,12 +225,15 @@ def runner_loop(cfg, rollouts: int, folder: str) -> tuple[float, list, float]:
     return elapsed, log.records, build_s
 
 
-def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[list, list, float, float, float, float]:
+def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[dict, dict, str]:
     """One rollout through the runner, then the same entry by the bare loop on the runner's own env
-    (order alternating), `pairs` times: (per-pair wall ratios, per-pair CPU ratios, runner s, bare s,
-    runner CPU s, bare CPU s). A pair takes under a second, shorter than the VM's drift; one env, so
-    both loops run on the same scene and memory. CPU is this thread's time (the simulation runs in
-    it): what the VM's neighbours take from the wall clock is not in it."""
+    (order alternating), `pairs` times: (measure -> per-pair runner / bare ratios, measure -> (runner
+    total, bare total), what the hardware counts cover or why there are none). A pair takes under a second,
+    shorter than the VM's drift; one env, so both loops run on the same scene and memory. The
+    measures: wall time; this thread's CPU time (the simulation runs in it: what the VM's neighbours
+    take from the wall clock is not in it); and its hardware counts where the machine exposes them."""
+    from hwcounters import CountersUnavailable, ThreadCounters
+
     from roboreel.banks import restore
     from roboreel.protocol.cell import run_plan
     from roboreel.protocol.records import RecordLog
@@ -239,15 +243,24 @@ def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[list, list, fl
                   f"task.max_episode_steps={cfg.task.max_episode_steps}") if chunk != 1 else cfg
     worker = RolloutWorker(cfg, dict(task="pick_cube", suite="PD-clean", policy="random", config_hash="bench"))
     env = worker.envs.envs[0]
-    ratios, cpu_ratios, total = [], [], dict(runner=0.0, bare=0.0, runner_cpu=0.0, bare_cpu=0.0)
+    try:
+        counters = ThreadCounters()
+        scope = f"hardware counts: this thread, {counters.scope}"
+    except CountersUnavailable as exc:
+        counters, scope = None, f"no hardware counts: {exc}"
+
+    def now() -> dict:
+        return {"wall": time.perf_counter(), "thread CPU": time.thread_time(), **(counters.read() if counters else {})}
+
+    ratios, totals = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         log = RecordLog(Path(tmp) / "run0.jsonl", "bench")
         plan = run_plan(0, 20, 3, with_demos=False)  # the protocol's 20 entries of run 0, round again
         for k in range(pairs + 1):
             spec = plan[k % len(plan)]
-            times, cpu = {}, {}
+            used = {}
             for which in (("runner", "bare") if k % 2 else ("bare", "runner")):
-                t0, c0 = time.perf_counter(), time.thread_time()
+                t0 = now()
                 if which == "runner":
                     (record,) = worker.run([spec])
                     log.append(record)
@@ -255,27 +268,43 @@ def rollout_pairs(cfg, bank, pairs: int, chunk: int = 1) -> tuple[list, list, fl
                     entry = bank.entry(spec.bank_entry)
                     restore(env, entry)
                     steps = bare_steps(env, entry, chunk)
-                times[which], cpu[which] = time.perf_counter() - t0, time.thread_time() - c0
+                used[which] = {m: v - t0[m] for m, v in now().items()}
             assert record.steps == steps  # the same episode
             if k:  # the first pair warms both up
-                ratios.append(times["runner"] / times["bare"])
-                cpu_ratios.append(cpu["runner"] / cpu["bare"])
-                for which in ("runner", "bare"):
-                    total[which] += times[which]
-                    total[f"{which}_cpu"] += cpu[which]
+                for m, r in used["runner"].items():
+                    ratios.setdefault(m, []).append(r / used["bare"][m])
+                    run_t, bare_t = totals.get(m, (0.0, 0.0))
+                    totals[m] = (run_t + r, bare_t + used["bare"][m])
         log.close()
+    if counters:
+        counters.close()
     worker.close()
-    return ratios, cpu_ratios, total["runner"], total["bare"], total["runner_cpu"], total["bare_cpu"]
+    return ratios, totals, scope
 
 
-def per_pair(ratios) -> list[str]:
+def pair_rows(ratios: dict, totals: dict, scope: str, measures=None) -> list[str]:
+    """Section 1's rows for `rollout_pairs`' measures: the totals' ratio, then the per-pair spread."""
+    rows = []
+    for m in measures or ratios:
+        unit = " (s)" if m in ("wall", "thread CPU") else ""
+        run_t, bare_t = totals[m]
+        name = f"{m + (' time' if unit else '')}, all pairs{unit}"
+        timed = m in ("wall", "thread CPU", "cycles")  # what the 1.02 target is about; misses say why
+        rows += [f"{name:34s}{run_t:10.4g}{bare_t:12.4g}{run_t / bare_t:8.4f}",
+                 *per_pair(ratios[m], target=timed, digits=3 if timed else 4)]
+    return rows + [f"  ({scope})"]
+
+
+def per_pair(ratios, target: bool = True, digits: int = 3) -> list[str]:
     """The per-pair ratios' median (quartiles) and mean +- SEM lines: how far this VM's drift
     leaves the ratio uncertain."""
     from scipy import stats
 
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
-    return [f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.3f}   ({q1:.3f}-{q3:.3f}; target <= 1.02)",
-            f"{'per pair: mean +- SEM':34s}{'':22s}{np.mean(ratios):8.3f} +- {stats.sem(ratios):.3f}"]
+    d = digits
+    return [f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.{d}f}   ({q1:.{d}f}-{q3:.{d}f}"
+            f"{'; target <= 1.02' if target else ''})",
+            f"{'per pair: mean +- SEM':34s}{'':22s}{np.mean(ratios):8.{d}f} +- {stats.sem(ratios):.{d}f}"]
 
 
 def section_overhead(args) -> tuple[list, list]:
@@ -336,18 +365,16 @@ def section_overhead(args) -> tuple[list, list]:
            f"{'wall time, all blocks (s)':34s}{t_run:10.3f}{t_bare:12.3f}{t_run / t_bare:8.3f}",
            *per_pair(ratios),
            f"{'env steps / s':34s}{n_bare * len(ratios) / t_run:10.1f}{n_bare * len(ratios) / t_bare:12.1f}"]
-    pair_ratios, cpu_ratios, p_run, p_bare, c_run, c_bare = rollout_pairs(cfg, bank, args.pairs)
-    one += [f"  and {len(pair_ratios)} pairs of single rollouts on the runner's own env, alternating:",
-            f"{'wall time, all pairs (s)':34s}{p_run:10.3f}{p_bare:12.3f}{p_run / p_bare:8.3f}",
-            *per_pair(pair_ratios),
-            f"{'thread CPU time, all pairs (s)':34s}{c_run:10.3f}{c_bare:12.3f}{c_run / c_bare:8.3f}",
-            *per_pair(cpu_ratios)]
+    # Hardware counts, where the machine has them: the instructions do not move with the VM's
+    # neighbours, and the cycles and L1 misses say where the time beyond them goes.
+    ratios, totals, scope = rollout_pairs(cfg, bank, args.pairs)
+    one += [f"  and {args.pairs} pairs of single rollouts on the runner's own env, alternating:",
+            *pair_rows(ratios, totals, scope)]
     # A learned policy answers a chunk a call: the same random actions drawn 8 steps a call (one
     # stream, so the same episodes) price the per-call policy contract apart from the per-step loop.
-    _, cpu8, _, _, c8_run, c8_bare = rollout_pairs(cfg, bank, args.pairs, chunk=8)
-    one += [f"  and {len(cpu8)} pairs with the same actions drawn 8 steps a call (a policy answering 8-step chunks):",
-            f"{'thread CPU time, all pairs (s)':34s}{c8_run:10.3f}{c8_bare:12.3f}{c8_run / c8_bare:8.3f}",
-            *per_pair(cpu8)]
+    ratios, totals, scope = rollout_pairs(cfg, bank, args.pairs, chunk=8)
+    one += [f"  and {args.pairs} pairs with the same actions drawn 8 steps a call (a policy answering 8-step chunks):",
+            *pair_rows(ratios, totals, scope, [m for m in ratios if m != "wall"])]
     four = ["", "4. exact restore (reconfigure + set state), per rollout",
             f"{'':40s}{'ms':>10s}{'% of a bare rollout':>22s}",
             f"{'  ManiSkill as it is (rendered)':40s}{unfrozen:10.1f}{100 * unfrozen / 1e3 / per:21.1f}%",

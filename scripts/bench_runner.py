@@ -10,7 +10,8 @@ tests), and written to results/bench/runner.txt with --out:
    steps a call (a chunking policy; the same actions, drawn from the same stream);
 2. serial vs `eval.executor=workers eval.workers=2` in rollouts per minute, for a
    state-only policy and a two-camera one (random actions, front + hand rendered), with
-   the worker pool already started (a multirun starts it once) and from cold;
+   the worker pool already started (a multirun starts it once; serial and pool runs in
+   alternating pairs, their median) and from cold;
 3. peak resident memory of the parent and of each worker;
 4. the exact restore (reconfigure + set state) per rollout, as a share of a bare rollout: as
    ManiSkill does it, after the collector freeze the runner applies, with the robot's URDF
@@ -396,20 +397,30 @@ def section_workers(args, out: list) -> None:
     for name, extra, n in (("state-only", (), args.rollouts),
                            ("two cameras", ("+policy.model.cameras=[front,hand]",), args.cam_rollouts)):
         common = ("policy=random", f"eval.rollouts={n}", f"task.max_episode_steps={args.cam_steps if extra else args.steps}", *extra)
-        t_serial, a, cpu_serial = run_job(*common)
+        pool = (*common, "eval.executor=workers", "eval.workers=2")
         discard_pool(2)
-        t_cold, _, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
-        t_warm, b, _ = run_job(*common, "eval.executor=workers", "eval.workers=2")
-        assert [r.action_sha256 for r in sorted(a, key=lambda r: r.rollout)] == \
-               [r.action_sha256 for r in sorted(b, key=lambda r: r.rollout)]
-        rows.append((name, n, 60 * n / t_serial, 60 * n / t_warm, 60 * n / t_cold, cpu_serial / t_serial))
+        t_cold, b, _ = run_job(*pool)
+        # One timing of each moves with the VM's drift by more than the speed-up's margin: serial and
+        # warm-pool runs in alternating order, each pair's ratio, and their median.
+        serial, warm, busy = [], [], []
+        for k in range(args.worker_repeats):
+            for which in (("serial", "pool") if k % 2 == 0 else ("pool", "serial")):
+                t, recs, cpu = run_job(*(common if which == "serial" else pool))
+                assert sorted(r.action_sha256 for r in recs) == sorted(r.action_sha256 for r in b)  # the same actions
+                (serial if which == "serial" else warm).append(t)
+                if which == "serial":
+                    busy.append(cpu / t)
+        speedups = [s_t / w_t for s_t, w_t in zip(serial, warm, strict=True)]
+        rows.append((name, n, 60 * n / np.median(serial), 60 * n / np.median(warm), np.median(speedups),
+                     (min(speedups), max(speedups)), 60 * n / t_cold, np.median(busy)))
         rss = list(_POOLS[2].peak_rss_mb)
-    out += ["", "2. serial vs eval.executor=workers eval.workers=2 on pick_cube (rollouts / min; same actions checked)",
-            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'workers cold':>14s}{'speed-up':>9s}"
-            f"{'serial: cores busy':>20s}"]
-    for name, n, s, w, c, busy in rows:
-        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{w / s:8.2f}x{c:14.1f}{c / s:8.2f}x{busy:20.2f}"
-                   f"   (target >= 1.8x warm; {os.cpu_count()} cores here)")
+    out += ["", f"2. serial vs eval.executor=workers eval.workers=2 on pick_cube (rollouts / min, medians of "
+                f"{args.worker_repeats} alternating serial / warm-pool pairs; same actions checked)",
+            f"{'':14s}{'rollouts':>9s}{'serial':>9s}{'workers':>9s}{'speed-up':>9s}{'(range)':>14s}{'workers cold':>14s}"
+            f"{'speed-up':>9s}{'serial: cores busy':>20s}"]
+    for name, n, s, w, up, (lo, hi), c, busy in rows:
+        out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{up:8.2f}x{f'({lo:.2f}-{hi:.2f})':>14s}{c:14.1f}{c / s:8.2f}x"
+                   f"{busy:20.2f}   (target >= 1.8x warm; {os.cpu_count()} cores here)")
     out += ["", "3. peak resident memory (MB)",
             f"  parent {peak_rss_mb():.0f}; workers " + ", ".join(f"{m:.0f}" for m in rss) + "   (target <= 1024 a worker)"]
     discard_pool(2)
@@ -527,6 +538,7 @@ def main() -> None:
     ap.add_argument("--cam-steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=4, help="section 1: pairs of blocks = 2 x repeats")
     ap.add_argument("--pairs", type=int, default=120, help="section 1: pairs of single rollouts on one env")
+    ap.add_argument("--worker-repeats", type=int, default=3, help="section 2: serial / warm-pool pairs")
     ap.add_argument("--first-rollouts", type=int, default=10, help="section 6: rollouts of each job")
     ap.add_argument("--callgrind-rollouts", type=int, default=1, help="section 8: rollouts counted (minutes each)")
     ap.add_argument("--sections", default="overhead,workers,rebuild,firstjob,pause",

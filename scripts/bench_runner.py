@@ -390,6 +390,32 @@ def section_overhead(args) -> tuple[list, list]:
     return one, four
 
 
+def _spin(n: int) -> float:
+    """Seconds of a pure-Python busy loop (no memory traffic to speak of)."""
+    t0, x = time.perf_counter(), 0
+    for i in range(n):
+        x += i * i % 7
+    return time.perf_counter() - t0
+
+
+def parallel_capacity(repeats: int = 5, n: int = 5_000_000) -> tuple[float, float, float]:
+    """How much of a second core this machine gives now: the work two busy processes do in parallel
+    over what one does alone, alternately (median, min, max). A VM's second vCPU may be a hyperthread
+    sibling, or shared with its neighbours; the state-only speed-up (one core busy serial) cannot
+    pass it."""
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [1, 1])  # both started
+        caps = []
+        for _ in range(repeats):
+            one = pool.apply(_spin, (n,))
+            t0 = time.perf_counter()
+            pool.map(_spin, [n, n], chunksize=1)
+            caps.append(2 * one / (time.perf_counter() - t0))
+    return float(np.median(caps)), min(caps), max(caps)
+
+
 def section_workers(args, out: list) -> None:
     from roboreel.protocol.pool import _POOLS, discard_pool, peak_rss_mb
 
@@ -421,6 +447,9 @@ def section_workers(args, out: list) -> None:
     for name, n, s, w, up, (lo, hi), c, busy in rows:
         out.append(f"{name:14s}{n:9d}{s:9.1f}{w:9.1f}{up:8.2f}x{f'({lo:.2f}-{hi:.2f})':>14s}{c:14.1f}{c / s:8.2f}x"
                    f"{busy:20.2f}   (target >= 1.8x warm; {os.cpu_count()} cores here)")
+    cap, lo, hi = parallel_capacity()
+    out += [f"  this machine's {os.cpu_count()} cores now: two busy Python processes do {cap:.2f}x ({lo:.2f}-{hi:.2f}) the "
+            "work of one (what the state-only speed-up, one core busy serial, cannot pass)"]
     out += ["", "3. peak resident memory (MB)",
             f"  parent {peak_rss_mb():.0f}; workers " + ", ".join(f"{m:.0f}" for m in rss) + "   (target <= 1024 a worker)"]
     discard_pool(2)

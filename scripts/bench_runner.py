@@ -302,10 +302,9 @@ def per_pair(ratios, target: bool = True, digits: int = 3) -> list[str]:
     from scipy import stats
 
     q1, med, q3 = np.percentile(ratios, [25, 50, 75])
-    d = digits
-    return [f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.{d}f}   ({q1:.{d}f}-{q3:.{d}f}"
+    return [f"{'per pair: median (quartiles)':34s}{'':22s}{med:8.{digits}f}   ({q1:.{digits}f}-{q3:.{digits}f}"
             f"{'; target <= 1.02' if target else ''})",
-            f"{'per pair: mean +- SEM':34s}{'':22s}{np.mean(ratios):8.{d}f} +- {stats.sem(ratios):.{d}f}"]
+            f"{'per pair: mean +- SEM':34s}{'':22s}{np.mean(ratios):8.{digits}f} +- {stats.sem(ratios):.{digits}f}"]
 
 
 def section_overhead(args) -> tuple[list, list]:

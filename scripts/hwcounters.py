@@ -80,7 +80,7 @@ class ThreadCounters:
         return 0
 
     def read(self) -> dict[str, float]:
-        nr, enabled, running, *values = self._layout.unpack(os.read(self._fds[0], self._layout.size))
+        _, enabled, running, *values = self._layout.unpack(os.read(self._fds[0], self._layout.size))  # nr first
         scale = enabled / running if running else 0.0
         return {name: v * scale for name, v in zip(self.names, values, strict=True)}
 

@@ -234,7 +234,7 @@ def test_a_bad_chunk_fails_only_its_rollouts(compose, two_envs, tmp_path):
     (("eval.executor=workers", "eval.workers=0"), ExecutorError, "eval.workers=0.*>= 1"),
     (("eval.executor=gpu", "policy=zero"), RuntimeError, "needs a CUDA device"),
     (("eval.executor=gpu", "policy=oracle"), RuntimeError, "privileged.*serial or eval.executor=workers"),
-    (("eval.executor=gpu", "policy=zero", "suite.setting=distract"), RuntimeError, "distracted"),
+    (("eval.executor=gpu", "policy=zero", "suite.setting=distract"), RuntimeError, "needs a CUDA device"),
     (("eval.executor=threads",), UnknownNameError, "known executors: gpu, serial, workers"),
 ])
 def test_executor_refusals_say_what_to_use(compose, tmp_path, overrides, error, match):
@@ -301,28 +301,19 @@ def test_two_jobs_on_one_run_file_never_duplicate(tmp_path):
     assert sorted(r.rollout for r in read_run_file(path)) == list(range(4))
 
 
-def test_gpu_restore_stacks_entry_states():
-    from roboreel.banks import EvaluationBank
-    from roboreel.protocol.gpu import stack_states
-
-    bank = EvaluationBank("pick_cube", False)
-    states = stack_states([bank.entry(i) for i in range(3)], "cpu")
-    for group, named in bank.entry(0).state_dict().items():
-        for name, row in named.items():
-            assert states[group][name].shape == (3, row.shape[1])
-            assert np.array_equal(states[group][name][1].numpy(), bank.entry(1).state_dict()[group][name][0].numpy())
-
-
 @pytest.mark.gpu
-def test_gpu_executor_runs_a_run_as_sub_envs(compose, tmp_path):
+@pytest.mark.parametrize("setting", ["clean", "distract"])
+def test_gpu_executor_runs_a_run_as_sub_envs(compose, tmp_path, setting):
+    """On the distracted bank the 4 sub-scenes hold 1 or 2 distractors each (stand-ins in the rest)."""
     import torch
 
     if not torch.cuda.is_available():
         pytest.skip("no CUDA device")
-    roboreel.run(compose(*FAST, "policy=random", "eval.rollouts=4", "task.max_episode_steps=30",
-                         "eval.executor=gpu", f"results_dir={tmp_path}"))
-    recs = read_run_file(tmp_path / "PD-clean/random/pick_cube/run0.jsonl")
+    roboreel.run(compose(*FAST, f"suite.setting={setting}", "policy=random", "eval.rollouts=4",
+                         "task.max_episode_steps=30", "eval.executor=gpu", f"results_dir={tmp_path}"))
+    recs = read_run_file(tmp_path / f"PD-{setting}/random/pick_cube/run0.jsonl")
     assert len(recs) == 4 and all(r.sim_backend == "physx_cuda" and r.num_envs == 4 for r in recs)
+    assert all(r.error is None and r.final_state_sha256 for r in recs), [r.error for r in recs]
 
 
 def test_worker_builds_what_the_config_says(compose, tmp_path):

@@ -6,13 +6,16 @@ own bank entry (one batched `reset_to_env_states` over the stacked entry states)
 policy sees one batch per step, and a finished sub-env holds its last action (the GPU
 steps every sub-scene) while the loop ignores it.
 
-Distractors: a distracted env draws its clutter when the scene loads, and on the GPU
-every sub-scene is loaded once, so the clutter of each sub-scene would have to be built
-per sub-scene at load time from the entries. That builder is not written yet: distracted
-suites (WD, ED, PD-distract) refuse the gpu executor and say so.
+Distractors: on the GPU every sub-scene is loaded once, so a distracted env builds each
+sub-scene's clutter from its entry when a wave is restored (`distractor_scenes`, see
+`roboreel.tasks.distractors`: slot k merged over the sub-scenes, an inert stand-in where a
+sub-scene has fewer), and keeps it while the clutter stays the same; a stand-in's state is
+`PARKED_STATE` in the stacked restore and is left out of that sub-env's final-state digest.
 
-Checked on the CPU (tests): the refusals, the state stacking, and the rollout loop with
-B > 1 sub-envs (`CPUEnvs`). Not run here (no CUDA): the GPU env itself.
+Checked on the CPU (tests/test_gpu_parts.py): the refusals, the state stacking with
+stand-ins, the wave's clutter, the per-sub-scene build on one CPU sub-env (the same physics
+and pixels as the per-episode build, stand-ins included), and the rollout loop with B > 1 sub-envs (`CPUEnvs`). Not run
+here (no CUDA): the GPU env itself.
 """
 
 from __future__ import annotations
@@ -23,10 +26,11 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
+from roboreel.assets import DISTRACTOR_POOL
 from roboreel.banks.bank import BankEntry
 from roboreel.policies.base import ACTION_DIM, EnvSpec
-from roboreel.protocol.identity import suite_distract
 from roboreel.protocol.simenvs import object_poses, progress_of, state_sha256
+from roboreel.tasks.distractors import PARKED_STATE
 from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
 
 
@@ -40,28 +44,46 @@ def check_gpu(cfg: DictConfig, privileged: bool) -> None:
         raise GPUUnavailable(
             f"policy {cfg.policy.name} is privileged (it reads one env's simulator, as the oracle does) and runs only "
             "with eval.executor=serial or eval.executor=workers; the gpu executor hands policies observations only")
-    if suite_distract(cfg.suite):
-        raise GPUUnavailable(
-            f"suite {cfg.suite.name} is distracted: per-sub-scene distractors are not built on the GPU yet; "
-            "use eval.executor=serial or workers for it")
     if not torch.cuda.is_available():
         raise GPUUnavailable("eval.executor=gpu needs a CUDA device (torch.cuda.is_available() is False here); "
                              "use eval.executor=serial or eval.executor=workers eval.workers=auto on a CPU")
 
 
-def stack_states(entries: Sequence[BankEntry], device) -> dict:
-    """The entries' state dicts stacked into one of (B, D) tensors (every entry must hold the same actors)."""
-    keys = set(entries[0].state)
-    for e in entries[1:]:
-        if set(e.state) != keys:
-            raise ValueError(f"bank entries {entries[0].index} and {e.index} hold different actors; "
+def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None) -> dict:
+    """The entries' state dicts stacked into one of (B, D) tensors.
+
+    Every entry must hold the same actors, except the keys of `fill` (key -> row): an entry
+    without one of those (a sub-scene with fewer distractors) gets its row (the stand-in's).
+    """
+    fill = fill or {}
+    keys = set().union(*(e.state for e in entries))
+    for e in entries:
+        if keys - set(e.state) - set(fill):
+            other = next(o for o in entries if set(o.state) != set(e.state))
+            raise ValueError(f"bank entries {other.index} and {e.index} hold different actors; "
                              "they cannot share one batched restore")
     out: dict = {}
     for key in sorted(keys):
         group, name = key.split("/", 1)
-        rows = np.stack([e.state[key] for e in entries])
+        rows = np.stack([e.state[key] if key in e.state else fill[key] for e in entries])
         out.setdefault(group, {})[name] = torch.from_numpy(rows).to(device)
     return out
+
+
+def wave_clutter(built: list | None, env_idx: Sequence[int], entries: Sequence[BankEntry],
+                 num_envs: int) -> list | None:
+    """The sub-scenes' distractor names once these entries are restored into `env_idx`, or None
+    when the scene as `built` already holds them (no rebuild). A rebuild resets every sub-env,
+    so a partial wave that changes the clutter is refused."""
+    scenes = [list(n) for n in built] if built is not None else [[] for _ in range(num_envs)]
+    for i, e in zip(env_idx, entries, strict=True):
+        scenes[int(i)] = list(e.distractor_names)
+    if scenes == built:
+        return None
+    if len(env_idx) != num_envs:
+        raise ValueError(f"restoring {len(env_idx)} of {num_envs} sub-envs with other distractors than their "
+                         "sub-scenes hold: the GPU rebuilds every sub-scene at once, so a wave restores them all")
+    return scenes
 
 
 class GPUEnvs:
@@ -97,10 +119,16 @@ class GPUEnvs:
         return self.u
 
     def restore(self, env_idx: Sequence[int], entries: Sequence[BankEntry]) -> None:
-        idx = torch.as_tensor(list(env_idx), device=self.u.device)
-        states = stack_states(entries, self.u.device)
-        self._obs, self._info = self.env.reset(seed=[e.seed for e in entries],
-                                               options=dict(env_idx=idx, reset_to_env_states=dict(env_states=states)))
+        # A stand-in's row where an entry has fewer distractors than its slots (keys no entry has are not set).
+        slots = {f"actors/distractor_{k}": PARKED_STATE for k in range(len(DISTRACTOR_POOL))}
+        states = stack_states(entries, self.u.device, fill=slots)
+        options = dict(env_idx=torch.as_tensor(list(env_idx), device=self.u.device),
+                       reset_to_env_states=dict(env_states=states))
+        if self.u.distract:
+            scenes = wave_clutter(self.u.distractor_scenes, env_idx, entries, self.num_envs)
+            if scenes is not None:  # each sub-scene's clutter, built once for the wave (and kept while it holds)
+                options.update(reconfigure=True, distractor_scenes=scenes)
+        self._obs, self._info = self.env.reset(seed=[e.seed for e in entries], options=options)
 
     def qpos_action(self, i: int) -> np.ndarray:
         qpos = self.u.agent.robot.get_qpos()[i, :7].cpu().numpy()
@@ -166,7 +194,9 @@ class GPUEnvs:
         return self._final.get(i, (False, {}))[1]
 
     def final_state_sha256(self, i: int) -> str:
-        return state_sha256(self.u.get_state_dict(), i)
+        held = len(self.u.distractor_scenes[i]) if self.u.distractor_scenes else 0
+        stand_ins = {f"actors/distractor_{k}" for k in range(held, len(self.u.distractors))}
+        return state_sha256(self.u.get_state_dict(), i, skip=stand_ins)
 
     def close(self) -> None:
         self.env.close()

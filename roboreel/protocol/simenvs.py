@@ -47,8 +47,9 @@ def progress_of(info: dict, i: int = 0) -> dict:
     return out
 
 
-def state_sha256(state: dict, i: int = 0) -> str:
-    """Digest of sub-env i's simulator state (ManiSkill's nested state dict, float32 bytes)."""
+def state_sha256(state: dict, i: int = 0, skip=frozenset()) -> str:
+    """Digest of sub-env i's simulator state (ManiSkill's nested state dict, float32 bytes), without
+    the keys in `skip` ("actors/distractor_1": a stand-in the sub-env does not hold)."""
     h = hashlib.sha256()
 
     def walk(prefix: str, node) -> None:
@@ -56,6 +57,8 @@ def state_sha256(state: dict, i: int = 0) -> str:
             value = node[key]
             if isinstance(value, dict):
                 walk(f"{prefix}{key}/", value)
+            elif f"{prefix}{key}" in skip:
+                continue
             else:
                 h.update(f"{prefix}{key}".encode())
                 h.update(np.ascontiguousarray(value[i].detach().cpu().numpy(), dtype=np.float32).tobytes())

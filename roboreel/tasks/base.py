@@ -98,8 +98,9 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         self.asset_overrides = dict(assets or {})
         self._init_distractors(distract, distractor_names, distractor_clearance)
         # Distractor identities are drawn when the scene loads, so a distracted env rebuilds
-        # its scene every episode.
-        kwargs.setdefault("reconfiguration_freq", 1 if distract else 0)
+        # its scene every episode; on the GPU each sub-scene's are built once, from the entries
+        # (`distractor_scenes`), and a partial reset cannot rebuild.
+        kwargs.setdefault("reconfiguration_freq", 1 if distract and kwargs.get("num_envs", 1) == 1 else 0)
         kwargs.setdefault("sim_backend", "physx_cpu")
         self._constructed = False
         super().__init__(*args, robot_uids=robot_uids, **kwargs)

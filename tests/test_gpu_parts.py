@@ -1,0 +1,98 @@
+"""The gpu executor's parts that run on a CPU: its batched restore, and each sub-scene's own clutter.
+
+ManiSkill's CPU simulation holds one sub-env, so the per-sub-scene distractor build the GPU uses
+is run here on one, against the per-episode build the CPU executors use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from roboreel.banks import EvaluationBank, restore
+from roboreel.protocol.gpu import stack_states, wave_clutter
+from roboreel.protocol.simenvs import state_sha256
+from roboreel.tasks import make_env
+from roboreel.tasks.distractors import PARKED_STATE
+
+
+@pytest.fixture(scope="module")
+def distracted():
+    """pick_cube's distracted bank: an entry with one distractor and one with two."""
+    bank = EvaluationBank("pick_cube", True)
+    entries = [bank.entry(i) for i in range(20)]
+    return bank, [next(e for e in entries if len(e.distractor_names) == n) for n in (1, 2)]
+
+
+def test_gpu_restore_stacks_entry_states():
+    bank = EvaluationBank("pick_cube", False)
+    states = stack_states([bank.entry(i) for i in range(3)], "cpu")
+    for group, named in bank.entry(0).state_dict().items():
+        for name, row in named.items():
+            assert states[group][name].shape == (3, row.shape[1])
+            assert np.array_equal(states[group][name][1].numpy(), bank.entry(1).state_dict()[group][name][0].numpy())
+
+
+def test_a_sub_scene_with_fewer_distractors_stacks_its_stand_in(distracted):
+    _, (one, two) = distracted
+    with pytest.raises(ValueError, match="hold different actors"):
+        stack_states([one, two], "cpu")
+    states = stack_states([one, two], "cpu", fill={"actors/distractor_1": PARKED_STATE, "actors/distractor_4": PARKED_STATE})
+    assert "distractor_4" not in states["actors"]  # no entry has it: nothing to set
+    rows = states["actors"]["distractor_1"].numpy()
+    assert np.array_equal(rows[0], PARKED_STATE) and np.array_equal(rows[1], two.state["actors/distractor_1"])
+    assert np.array_equal(states["actors"]["distractor_0"][0].numpy(), one.state["actors/distractor_0"])
+
+
+def test_a_wave_rebuilds_the_clutter_only_when_it_changes(distracted):
+    _, (one, two) = distracted
+    built = wave_clutter([[], []], [0, 1], [one, two], 2)
+    assert built == [one.distractor_names, two.distractor_names]
+    assert wave_clutter(built, [0, 1], [one, two], 2) is None  # the same wave again: no rebuild
+    assert wave_clutter(built, [1], [two], 2) is None  # a partial reset into the same clutter
+    with pytest.raises(ValueError, match="restoring 1 of 2 sub-envs with other distractors"):
+        wave_clutter(built, [0], [two], 2)
+
+
+def test_a_stand_in_is_left_out_of_the_final_state_digest(distracted):
+    _, (one, _) = distracted
+    state = one.state_dict()
+    padded = {**state, "actors": {**state["actors"], "distractor_1": torch.from_numpy(PARKED_STATE[None].copy())}}
+    assert state_sha256(padded) != state_sha256(state)
+    assert state_sha256(padded, skip={"actors/distractor_1"}) == state_sha256(state)
+
+
+def test_distractors_built_per_sub_scene_keep_the_physics_and_pixels_of_the_per_episode_build(distracted):
+    """The GPU's build (slot k one actor merged over the sub-scenes, a stand-in in each slot a sub-scene
+    lacks) on one CPU sub-env, three slots: after the exact restore of a one- and a two-distractor entry
+    and 20 random steps, the same state (stand-ins aside, still parked) and the same front image as
+    the per-episode build."""
+    _, entries = distracted
+    env = make_env("pick_cube", distract=True, cameras=("front",), camera_width=64, camera_height=64)
+    try:
+        for e in entries:
+            actions = np.random.default_rng(e.index).uniform(env.action_space.low, env.action_space.high, (20, 8))
+            got = []
+            for per_scene in (False, True):
+                if per_scene:
+                    obs, _ = env.reset(seed=e.seed, options=dict(
+                        reconfigure=True, distractor_scenes=[e.distractor_names], distractor_slots=3,
+                        reset_to_env_states=dict(env_states=e.state_dict())))
+                    assert env.unwrapped.distractor_scenes == [e.distractor_names]
+                else:
+                    obs, _ = restore(env, e)
+                for a in actions.astype(np.float32):
+                    obs, *_ = env.step(a)
+                state = env.unwrapped.get_state_dict()
+                stand_ins = {f"actors/distractor_{k}" for k in range(len(e.distractor_names), 3)} if per_scene else set()
+                for key in stand_ins:
+                    assert np.array_equal(state["actors"][key.split("/")[1]][0].numpy(), PARKED_STATE)
+                got.append((state_sha256(state, skip=stand_ins), obs["sensor_data"]["front_camera"]["rgb"][0].numpy()))
+            assert got[0][0] == got[1][0], e.distractor_names
+            assert np.array_equal(got[0][1], got[1][1]), e.distractor_names
+        with pytest.raises(ValueError, match="placed by the bank entries' states"):
+            env.reset(seed=1, options=dict(reconfigure=True, distractor_scenes=[["banana"]]))
+    finally:
+        env.close()
+

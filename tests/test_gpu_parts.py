@@ -96,3 +96,22 @@ def test_distractors_built_per_sub_scene_keep_the_physics_and_pixels_of_the_per_
     finally:
         env.close()
 
+
+def test_batched_keypoints_are_the_per_env_ones_on_every_task():
+    """What the gpu executor hands a keypoint policy (from ManiSkill's batched poses) is what the CPU
+    executors hand it (SAPIEN's poses, one env), after a few random steps, on every task."""
+    from roboreel.demos.synth import keypoints_batch, keypoints_now
+    from roboreel.tasks import TASKS
+
+    for task in TASKS:
+        env = make_env(task)
+        try:
+            env.reset(seed=3)
+            for a in np.random.default_rng(3).uniform(env.action_space.low, env.action_space.high, (5, 8)):
+                env.step(a.astype(np.float32))
+            _, _, points = keypoints_now(env.unwrapped)
+            batch = keypoints_batch(env.unwrapped, np.array([0]))
+            assert batch.shape == (1, *points.shape) and batch.dtype == np.float32
+            np.testing.assert_allclose(batch[0], points, atol=1e-6, err_msg=task)
+        finally:
+            env.close()

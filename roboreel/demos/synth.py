@@ -520,20 +520,43 @@ def keypoints_now(env) -> tuple[list[str], list[str], np.ndarray]:
     its top centre (centre + half height along the object's own z axis); an articulation
     adds the origin of each link moved by an active joint.
     """
+    frames = keypoint_frames(env)
+    points = [_pose(body).p if local is None else _transform(_pose(body), local) for _, _, body, local in frames]
+    return [f[0] for f in frames], [f[1] for f in frames], np.asarray(points, dtype=np.float32).reshape(-1, 3)
+
+
+def keypoint_frames(env) -> list[tuple[str, str, object, tuple | None]]:
+    """What `keypoints_now` reads: (name, kind, the actor or link it rides on, its offset in that
+    body's frame, or None for the body's origin)."""
     robot = env.agent.robot
-    named = [("tcp", "hand", _pose(env.agent.tcp).p)]
-    for name, (link, offset) in FINGERTIPS.items():
-        named.append((name, "hand", _transform(_pose(robot.links_map[link]), offset)))
+    frames = [("tcp", "hand", env.agent.tcp, None)]
+    frames += [(name, "hand", robot.links_map[link], offset) for name, (link, offset) in FINGERTIPS.items()]
     for key, built in env.task_objects.items():
         entity = built.entity
-        pose = _pose(getattr(entity, "root", entity))  # an Articulation's root link, or the Actor
-        named.append((f"{key}_centre", "object", pose.p))
-        top = _transform(pose, (0.0, 0.0, built.spec.half_size[2]))
-        named.append((f"{key}_top", "object", top))
-        for joint in getattr(entity, "active_joints", []):
-            named.append((f"{key}_{joint.child_link.name}", "object", _pose(joint.child_link).p))
-    names, kinds, points = zip(*named, strict=True)
-    return list(names), list(kinds), np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        root = getattr(entity, "root", entity)  # an Articulation's root link, or the Actor
+        frames += [(f"{key}_centre", "object", root, None),
+                   (f"{key}_top", "object", root, (0.0, 0.0, built.spec.half_size[2]))]
+        frames += [(f"{key}_{joint.child_link.name}", "object", joint.child_link, None)
+                   for joint in getattr(entity, "active_joints", [])]
+    return frames
+
+
+def keypoints_batch(env, env_idx) -> np.ndarray:
+    """`keypoints_now`'s points for sub-envs `env_idx` of a batched (GPU) env: (B, K, 3) float32,
+    from ManiSkill's batched poses (float32 on the device, where `keypoints_now` composes poses in
+    SAPIEN on the host: the same points to float32 rounding, tested)."""
+    import torch
+
+    idx = torch.as_tensor(np.asarray(env_idx), device=env.device)
+    points = []
+    for _, _, body, local in keypoint_frames(env):
+        m = body.pose.to_transformation_matrix()[idx]  # (B, 4, 4)
+        if local is None:
+            points.append(m[:, :3, 3])
+        else:
+            offset = torch.as_tensor(local, dtype=m.dtype, device=m.device)
+            points.append(m[:, :3, :3] @ offset + m[:, :3, 3])
+    return torch.stack(points, 1).cpu().numpy().astype(np.float32)
 
 
 def _pose(struct):

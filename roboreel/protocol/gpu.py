@@ -12,9 +12,12 @@ sub-scene's clutter from its entry when a wave is restored (`distractor_scenes`,
 sub-scene has fewer), and keeps it while the clutter stays the same; a stand-in's state is
 `PARKED_STATE` in the stacked restore and is left out of that sub-env's final-state digest.
 
+Keypoints come from ManiSkill's batched poses (`roboreel.demos.synth.keypoints_batch`).
+
 Checked on the CPU (tests/test_gpu_parts.py): the refusals, the state stacking with
 stand-ins, the wave's clutter, the per-sub-scene build on one CPU sub-env (the same physics
-and pixels as the per-episode build, stand-ins included), and the rollout loop with B > 1 sub-envs (`CPUEnvs`). Not run
+and pixels as the per-episode build, stand-ins included), the batched keypoints against the
+per-env ones on every task, and the rollout loop with B > 1 sub-envs (`CPUEnvs`). Not run
 here (no CUDA): the GPU env itself.
 """
 
@@ -146,8 +149,9 @@ class GPUEnvs:
             poses = [object_poses(self.u, int(i)) for i in env_idx]
             out["object_poses"] = {k: np.stack([p[k] for p in poses]) for k in poses[0]}
         if "keypoints" in wants:
-            raise NotImplementedError("keypoints are assembled per single env (roboreel.demos.synth.keypoints_now); "
-                                      "use eval.executor=serial or workers for keypoint policies")
+            from roboreel.demos.synth import keypoints_batch
+
+            out["keypoints"] = keypoints_batch(self.u, env_idx)
         return out
 
     def views(self, env_idx: Sequence[int]) -> dict[str, np.ndarray]:

@@ -49,8 +49,8 @@ def test_a_wave_rebuilds_the_clutter_only_when_it_changes(distracted):
     _, (one, two) = distracted
     built = wave_clutter([[], []], [0, 1], [one, two], 2)
     assert built == [one.distractor_names, two.distractor_names]
-    assert wave_clutter(built, [0, 1], [one, two], 2) is None  # the same wave again: no rebuild
-    assert wave_clutter(built, [1], [two], 2) is None  # a partial reset into the same clutter
+    assert wave_clutter(built, [0, 1], [one, two], 2) == built  # the same wave again: no rebuild
+    assert wave_clutter(built, [1], [two], 2) == built  # a partial reset into the same clutter
     with pytest.raises(ValueError, match="restoring 1 of 2 sub-envs with other distractors"):
         wave_clutter(built, [0], [two], 2)
 
@@ -115,3 +115,29 @@ def test_batched_keypoints_are_the_per_env_ones_on_every_task():
             np.testing.assert_allclose(batch[0], points, atol=1e-6, err_msg=task)
         finally:
             env.close()
+
+
+@pytest.mark.parametrize("setting, policy", [("clean", "zero"), ("distract", "random")])
+def test_the_gpu_envs_on_one_cpu_sub_env_give_the_serial_records(compose, setting, policy):
+    """`GPUEnvs` run on ManiSkill's CPU simulation (one sub-env, the loop in its batched form, one
+    wave a rollout): its batched restore (with the wave's clutter built per sub-scene), proprio,
+    held actions, success and final-state digest give the serial executor's records."""
+    from roboreel.protocol.cell import RolloutSpec
+    from roboreel.protocol.gpu import GPUEnvs
+    from roboreel.protocol.worker import RolloutWorker
+
+    cfg = compose("suite=PD", f"suite.setting={setting}", "eval.progress_bar=false", f"policy={policy}",
+                  "task.max_episode_steps=25")
+    template = dict(task="pick_cube", suite=f"PD-{setting}", policy=policy, config_hash="test")
+    specs = [RolloutSpec(0, i, i, None) for i in range(3)]
+    runs = {}
+    for name, envs in (("serial", None), ("gpu", lambda c, cams: GPUEnvs(c, cams, num_envs=1, sim_backend="physx_cpu"))):
+        worker = RolloutWorker(cfg, template, envs=envs)
+        try:
+            runs[name] = [rec for spec in specs for rec in worker.run([spec], refill=False)]
+        finally:
+            worker.close()
+    keys = ("bank_entry", "steps", "success", "success_once", "failure_reason", "error", "progress", "action_sha256",
+            "final_state_sha256")
+    assert [[getattr(r, k) for k in keys] for r in runs["gpu"]] == [[getattr(r, k) for k in keys] for r in runs["serial"]]
+    assert all(r.error is None and r.final_state_sha256 for r in runs["gpu"])

@@ -14,11 +14,12 @@ sub-scene has fewer), and keeps it while the clutter stays the same; a stand-in'
 
 Keypoints come from ManiSkill's batched poses (`roboreel.demos.synth.keypoints_batch`).
 
-Checked on the CPU (tests/test_gpu_parts.py): the refusals, the state stacking with
-stand-ins, the wave's clutter, the per-sub-scene build on one CPU sub-env (the same physics
-and pixels as the per-episode build, stand-ins included), the batched keypoints against the
-per-env ones on every task, and the rollout loop with B > 1 sub-envs (`CPUEnvs`). Not run
-here (no CUDA): the GPU env itself.
+Checked on the CPU (tests/test_gpu_parts.py): this class itself on ManiSkill's CPU
+simulation with one sub-env (`sim_backend="physx_cpu"`: the serial executor's records, clean
+and distracted), the state stacking with stand-ins, the wave's clutter, the per-sub-scene
+build (the same physics and pixels as the per-episode build, stand-ins included), the batched
+keypoints against the per-env ones on every task, and the rollout loop with B > 1 sub-envs
+(`CPUEnvs`). Not run here (no CUDA): the GPU simulation, and so more than one sub-scene.
 """
 
 from __future__ import annotations
@@ -75,15 +76,13 @@ def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None)
 
 def wave_clutter(built: list | None, env_idx: Sequence[int], entries: Sequence[BankEntry],
                  num_envs: int) -> list | None:
-    """The sub-scenes' distractor names once these entries are restored into `env_idx`, or None
-    when the scene as `built` already holds them (no rebuild). A rebuild resets every sub-env,
-    so a partial wave that changes the clutter is refused."""
+    """The sub-scenes' distractor names once these entries are restored into `env_idx` (the scene
+    is rebuilt when they differ from `built`'s). A rebuild resets every sub-env, so a partial wave
+    that changes the clutter is refused."""
     scenes = [list(n) for n in built] if built is not None else [[] for _ in range(num_envs)]
     for i, e in zip(env_idx, entries, strict=True):
         scenes[int(i)] = list(e.distractor_names)
-    if scenes == built:
-        return None
-    if len(env_idx) != num_envs:
+    if scenes != built and len(env_idx) != num_envs:
         raise ValueError(f"restoring {len(env_idx)} of {num_envs} sub-envs with other distractors than their "
                          "sub-scenes hold: the GPU rebuilds every sub-scene at once, so a wave restores them all")
     return scenes
@@ -96,15 +95,15 @@ class GPUEnvs:
         cfg: the job's config (the env is built as `build_env` builds it).
         cameras: the cameras rendered for the policy.
         num_envs: sub-envs (one per rollout of the run).
+        sim_backend: "physx_cuda"; "physx_cpu" with one sub-env runs this class's code on a CPU
+            (the tests: the same records as the serial executor's).
     """
 
-    sim_backend = "physx_cuda"
-
-    def __init__(self, cfg: DictConfig, cameras: Sequence[str], num_envs: int):
+    def __init__(self, cfg: DictConfig, cameras: Sequence[str], num_envs: int, sim_backend: str = "physx_cuda"):
         from roboreel.protocol.worker import build_env
 
-        self.cameras, self.num_envs = tuple(cameras), int(num_envs)
-        self.env = build_env(cfg, cameras, num_envs=self.num_envs, sim_backend="physx_cuda")
+        self.cameras, self.num_envs, self.sim_backend = tuple(cameras), int(num_envs), sim_backend
+        self.env = build_env(cfg, cameras, num_envs=self.num_envs, sim_backend=sim_backend)
         self.u = self.env.unwrapped
         self._obs, self._info = None, {}
         self._final: dict[int, tuple[bool, dict]] = {}
@@ -128,9 +127,10 @@ class GPUEnvs:
         options = dict(env_idx=torch.as_tensor(list(env_idx), device=self.u.device),
                        reset_to_env_states=dict(env_states=states))
         if self.u.distract:
+            # Each sub-scene's clutter, built once for the wave and kept while it holds (also named when it is
+            # kept: a one-sub-env CPU env rebuilds at every reset).
             scenes = wave_clutter(self.u.distractor_scenes, env_idx, entries, self.num_envs)
-            if scenes is not None:  # each sub-scene's clutter, built once for the wave (and kept while it holds)
-                options.update(reconfigure=True, distractor_scenes=scenes)
+            options.update(reconfigure=scenes != self.u.distractor_scenes, distractor_scenes=scenes)
         self._obs, self._info = self.env.reset(seed=[e.seed for e in entries], options=options)
 
     def qpos_action(self, i: int) -> np.ndarray:

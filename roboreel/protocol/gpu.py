@@ -75,7 +75,7 @@ def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None)
 
 
 def wave_clutter(built: list | None, env_idx: Sequence[int], entries: Sequence[BankEntry],
-                 num_envs: int) -> list | None:
+                 num_envs: int) -> list:
     """The sub-scenes' distractor names once these entries are restored into `env_idx` (the scene
     is rebuilt when they differ from `built`'s). A rebuild resets every sub-env, so a partial wave
     that changes the clutter is refused."""

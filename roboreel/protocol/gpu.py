@@ -34,8 +34,12 @@ from roboreel.assets import DISTRACTOR_POOL
 from roboreel.banks.bank import BankEntry
 from roboreel.policies.base import ACTION_DIM, EnvSpec
 from roboreel.protocol.simenvs import object_poses, progress_of, state_sha256
-from roboreel.tasks.distractors import PARKED_STATE
+from roboreel.tasks.distractors import PARKED_STATE, slot_name
 from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
+
+# A stand-in's row where an entry has fewer distractors than the slots (a key no entry has is not set):
+# as many slots as the pool has kinds bounds any entry's.
+_STAND_IN_ROWS = {f"actors/{slot_name(k)}": PARKED_STATE for k in range(len(DISTRACTOR_POOL))}
 
 
 class GPUUnavailable(RuntimeError):
@@ -121,9 +125,7 @@ class GPUEnvs:
         return self.u
 
     def restore(self, env_idx: Sequence[int], entries: Sequence[BankEntry]) -> None:
-        # A stand-in's row where an entry has fewer distractors than its slots (keys no entry has are not set).
-        slots = {f"actors/distractor_{k}": PARKED_STATE for k in range(len(DISTRACTOR_POOL))}
-        states = stack_states(entries, self.u.device, fill=slots)
+        states = stack_states(entries, self.u.device, fill=_STAND_IN_ROWS)
         options = dict(env_idx=torch.as_tensor(list(env_idx), device=self.u.device),
                        reset_to_env_states=dict(env_states=states))
         if self.u.distract:
@@ -199,7 +201,7 @@ class GPUEnvs:
 
     def final_state_sha256(self, i: int) -> str:
         held = len(self.u.distractor_scenes[i]) if self.u.distractor_scenes else 0
-        stand_ins = {f"actors/distractor_{k}" for k in range(held, len(self.u.distractors))}
+        stand_ins = {f"actors/{slot_name(k)}" for k in range(held, len(self.u.distractors))}
         return state_sha256(self.u.get_state_dict(), i, skip=stand_ins)
 
     def close(self) -> None:

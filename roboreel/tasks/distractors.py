@@ -36,6 +36,11 @@ VIEW_MARGIN = 0.04  # fraction of the image kept free at every border
 PARKED_STATE = np.array([0.0, 0.0, -10.0, 1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0], dtype=np.float32)
 
 
+def slot_name(k: int) -> str:
+    """The actor name of distractor slot k, the same on the CPU and the GPU (state key `actors/<name>`)."""
+    return f"distractor_{k}"
+
+
 class DistractorMixin:
     """Adds and places distractors; the env supplies `_task_footprints()`."""
 
@@ -78,7 +83,7 @@ class DistractorMixin:
         from roboreel.assets import build_distractor
 
         for i, kind in enumerate(self._choose_distractor_names(options)):
-            built = build_distractor(self.scene, kind, name=f"distractor_{i}")
+            built = build_distractor(self.scene, kind, name=slot_name(i))
             self.distractors.append(built)
             self.distractor_names.append(kind)
 
@@ -99,12 +104,12 @@ class DistractorMixin:
             for i, names in enumerate(scenes):
                 sub = _SubScene(self.scene, i)
                 if k < len(names):
-                    built = build_distractor(sub, names[k], name=f"distractor_{k}-{i}")
+                    built = build_distractor(sub, names[k], name=f"{slot_name(k)}-{i}")
                 else:
-                    built = build_stand_in(sub, name=f"distractor_{k}-{i}-stand-in")
+                    built = build_stand_in(sub, name=f"{slot_name(k)}-{i}-stand-in")
                 self.remove_from_state_dict_registry(built.entity)
                 parts.append(built)
-            merged = Actor.merge([b.entity for b in parts], name=f"distractor_{k}")
+            merged = Actor.merge([b.entity for b in parts], name=slot_name(k))
             self.add_to_state_dict_registry(merged)
             # (sub-scene 0's spec: the spec is read only by the placement and the oracles, which run on one sub-env)
             self.distractors.append(BuiltAsset(entity=merged, spec=parts[0].spec))

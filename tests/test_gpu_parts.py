@@ -141,3 +141,30 @@ def test_the_gpu_envs_on_one_cpu_sub_env_give_the_serial_records(compose, settin
             "final_state_sha256")
     assert [[getattr(r, k) for k in keys] for r in runs["gpu"]] == [[getattr(r, k) for k in keys] for r in runs["serial"]]
     assert all(r.error is None and r.final_state_sha256 for r in runs["gpu"])
+
+
+def test_an_unreachable_gpu_physx_library_stops_the_job_naming_the_file_and_the_fix(compose, tmp_path, monkeypatch):
+    """SAPIEN fetches its GPU PhysX library from GitHub at first use: on a CUDA machine with no
+    route there (this workplace's GPU machines, an offline compute node) the job stops before any
+    record, naming the file, the URL and where to unzip it."""
+    import requests
+    import sapien
+
+    import roboreel
+    from roboreel.protocol.gpu import GPUUnavailable
+
+    if sapien.physx.is_gpu_enabled():
+        pytest.skip("SAPIEN's GPU PhysX is loaded in this process")
+
+    def offline(url, *args, **kwargs):
+        raise requests.ConnectionError(f"Failed to resolve 'github.com' for {url}")
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # no library there: SAPIEN asks GitHub
+    monkeypatch.setattr(requests, "get", offline)
+    match = (r"libPhysXGpu_64\.so.*https://github\.com/sapien-sim/physx-precompiled/releases/download/.*linux-so\.zip"
+             r".*ConnectionError.*unzip it into .*home/\.sapien/physx/")
+    with pytest.raises(GPUUnavailable, match=match):
+        roboreel.run(compose("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "eval.executor=gpu",
+                             "policy=zero", f"results_dir={tmp_path / 'results'}"))
+    assert not list(tmp_path.glob("results/**/*.jsonl"))

@@ -24,7 +24,10 @@ keypoints against the per-env ones on every task, and the rollout loop with B > 
 
 from __future__ import annotations
 
+import platform
+import zipfile
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -55,6 +58,34 @@ def check_gpu(cfg: DictConfig, privileged: bool) -> None:
     if not torch.cuda.is_available():
         raise GPUUnavailable("eval.executor=gpu needs a CUDA device (torch.cuda.is_available() is False here); "
                              "use eval.executor=serial or eval.executor=workers eval.workers=auto on a CPU")
+    enable_physx_gpu()
+
+
+def enable_physx_gpu() -> None:
+    """Load SAPIEN's GPU PhysX before any env is built, or say how to install it.
+
+    SAPIEN ships without its GPU PhysX library and downloads it from GitHub at the first
+    `enable_gpu()` into ~/.sapien/physx/<version>/ (measured: neither this workplace's CPU
+    machines nor its GPU machines reach GitHub, and cluster compute nodes often do not):
+    that failure surfaces deep inside ManiSkill's env build as a connection error, so it is
+    caught here, before any record is written, and named with the file and the fix.
+    """
+    import sapien
+
+    if sapien.physx.is_gpu_enabled():
+        return
+    version = sapien.physx.version()
+    folder = Path.home() / ".sapien" / "physx" / version
+    arch = "linux-aarch64-so" if platform.machine() in ("aarch64", "arm64") else "linux-so"
+    url = f"https://github.com/sapien-sim/physx-precompiled/releases/download/{version}/{arch}.zip"
+    try:
+        sapien.physx.enable_gpu()
+    except (OSError, zipfile.BadZipFile) as exc:  # requests' errors are OSErrors; so is a library that will not load
+        raise GPUUnavailable(
+            f"eval.executor=gpu needs SAPIEN's GPU PhysX library {folder / 'libPhysXGpu_64.so'}, which SAPIEN fetches "
+            f"from {url} at first use; that failed here ({type(exc).__name__}: {str(exc)[:200]}). On a machine with no "
+            f"route to GitHub (an offline compute node), download that zip elsewhere and unzip it into {folder} (under "
+            "the HOME the job runs with); else use eval.executor=serial or eval.executor=workers") from exc
 
 
 def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None) -> dict:

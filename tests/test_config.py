@@ -101,6 +101,16 @@ def test_wrong_type_fails_at_composition(compose):
             compose(bad)
 
 
+@pytest.mark.parametrize("steps", [0, -5])
+def test_a_horizon_under_one_step_is_refused_naming_the_registered_one(compose, steps):
+    # 0 once read as "unset" in the env factory: the registered 280 steps ran under a config hash of 0.
+    from roboreel.protocol.identity import horizon
+
+    with pytest.raises(ValueError, match="at least 1 control step.*pick_cube's registered horizon of 280"):
+        horizon(compose("task=pick_cube", f"task.max_episode_steps={steps}"))
+    assert horizon(compose("task=pick_cube")) == 280 and horizon(compose("task=pick_cube", "task.max_episode_steps=7")) == 7
+
+
 def test_schema_rejects_unknown_keys_in_group_files(tmp_path, compose):
     from omegaconf import OmegaConf
 

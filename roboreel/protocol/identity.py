@@ -90,12 +90,16 @@ def horizon(cfg: DictConfig) -> int:
     The registration (`@register_task(..., max_episode_steps=...)`) is the one place a task
     states it; a config sets it only to shorten runs (tests, smoke checks).
     """
-    steps = cfg.task.get("max_episode_steps")
-    if steps is not None:
-        return int(steps)
     from roboreel.tasks import TASKS
 
-    return int(TASKS.get(cfg.task.id).MAX_EPISODE_STEPS)
+    registered = int(TASKS.get(cfg.task.id).MAX_EPISODE_STEPS)
+    steps = cfg.task.get("max_episode_steps")
+    if steps is None:
+        return registered
+    if int(steps) < 1:  # 0 would read as "unset" further down and run the registered horizon under a hash of 0
+        raise ValueError(f"task.max_episode_steps={steps}: an episode needs at least 1 control step; leave it "
+                         f"unset (null) for {cfg.task.id}'s registered horizon of {registered} steps")
+    return int(steps)
 
 
 DEMO_MODES = ("paired", "shuffled", "blank")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -84,6 +85,23 @@ def test_same_config_resumes_without_redoing(compose, tmp_path):
     roboreel.run(compose(*base, "eval.rollouts=3"))  # a longer run extends the shorter one
     text = path.read_text()
     assert text.startswith(first) and len(text.splitlines()) == 3
+
+
+@pytest.mark.parametrize("policy, trains", [
+    ("vid2robot_tiny", "policy=vid2robot_tiny suite=ND`"), ("uniskill_tiny", "policy=uniskill_tiny suite=ND`"),
+    ("vid_pi05_uniform_tiny", "policy=vid_pi05_uniform_tiny suite=ND`"),
+    ("point_policy_tiny", "policy=point_policy_tiny suite=ND train.tasks=[<task>]`"),
+])
+def test_a_missing_checkpoint_stops_the_run_before_any_demo_is_rendered(compose, tmp_path, policy, trains):
+    """Told from the config (`Policy.preflight`): a first ED run renders its 20 stand-in demos
+    (minutes) before the policy is built, so the checkpoint is looked for first."""
+    from roboreel.training.checkpoint import CheckpointError
+
+    with pytest.raises(CheckpointError, match=r"no checkpoint at .*train it with `python train\.py " + re.escape(trains)):
+        roboreel.run(compose("suite=ND", "eval.progress_bar=false", f"policy={policy}", "task=pick_cube",
+                             "eval.rollouts=1", f"checkpoints_dir={tmp_path / 'none'}", f"data.root={tmp_path / 'data'}",
+                             f"results_dir={tmp_path / 'results'}"))
+    assert not list(tmp_path.glob("data/**/*.*")) and not list(tmp_path.glob("results/**/*.jsonl"))
 
 
 def _bank_prefix(folder, n, start=0):

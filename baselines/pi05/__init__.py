@@ -35,4 +35,12 @@ def _watches(model) -> bool:
     return watches(model)
 
 
+def _preflight(model) -> None:
+    if model.get("backend", "torch") == "torch":  # a served checkpoint lives on its server
+        from baselines.pi05.policy import Pi05Policy
+
+        Pi05Policy.preflight(model)
+
+
 make_policy.watches = _watches  # told from the config, before the model is loaded (executors.watches_demo)
+make_policy.preflight = _preflight  # a missing checkpoint, before the run renders demos (executors.preflight)

@@ -16,9 +16,8 @@ import torch
 
 from baselines.pi05.inputs import DemoFrames, Prompt, watches
 from baselines.pi05.net import Pi05Net
-from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
-from roboreel.training import checkpoint as ckpt_io
+from roboreel.policies.base import EnvSpec, Episode
+from roboreel.policies.learned import TrainedPolicy, check_visuals, checkpoint_provenance
 
 
 def load_net(ckpt: dict) -> Pi05Net:
@@ -30,7 +29,7 @@ def load_net(ckpt: dict) -> Pi05Net:
     return net.eval().requires_grad_(False)
 
 
-class Pi05Policy(Policy):
+class Pi05Policy(TrainedPolicy):
     """Args:
         checkpoint: a `train.py` checkpoint (``last.pt``).
         name, condition: the policy and training condition, to name the train command if missing.
@@ -46,7 +45,7 @@ class Pi05Policy(Policy):
                  demo: DemoFrames | None = None, execute_steps: int | None = None,
                  allow_visual_mismatch: bool = False):
         self.path, self.allow, self.execute_steps = str(checkpoint), allow_visual_mismatch, execute_steps
-        self.ckpt = ckpt_io.load(self.path, train_command(name, condition))
+        self.ckpt = self.load_checkpoint(self.path, name, condition)
         self.net = load_net(self.ckpt)
         args = self.ckpt["model_args"]
         self.cameras, self.prompt = tuple(args["cameras"]), prompt or Prompt()

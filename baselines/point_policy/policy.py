@@ -25,13 +25,12 @@ from baselines.point_policy.data import retarget
 from baselines.point_policy.geometry import tcp_target
 from baselines.point_policy.model import PointGPT
 from roboreel.oracles.planner import ObservedPlanner
-from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import checkpoint_provenance, train_command
+from roboreel.policies.base import EnvSpec, Episode
+from roboreel.policies.learned import TrainedPolicy, checkpoint_provenance
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
-from roboreel.training import checkpoint as ckpt_io
 
 
-class PointPolicyPolicy(Policy):
+class PointPolicyPolicy(TrainedPolicy):
     """Args:
         checkpoint: a `train.py` checkpoint of one task (``<...>/PD/<task>/last.pt``).
         name, condition: the policy and training suite, to name the train command if missing.
@@ -39,10 +38,11 @@ class PointPolicyPolicy(Policy):
     """
 
     observations = ("proprio", "keypoints")
+    train_suffix = " train.tasks=[<task>]"  # one checkpoint a task
 
     def __init__(self, checkpoint: str, name: str = "point_policy", condition: str = "PD", closed_above: float = 0.5):
         self.path = str(checkpoint)
-        self.ckpt = ckpt_io.load(self.path, train_command(name, condition) + " train.tasks=[<task>]")
+        self.ckpt = self.load_checkpoint(self.path, name, condition)
         a = self.ckpt["model_args"]
         n = a["net"]
         self.stride, self.names, self.closed_above = int(n["stride"]), list(a["names"]), float(closed_above)

@@ -24,13 +24,12 @@ import torch
 from baselines.uniskill.isd import to_input
 from baselines.uniskill.learner import aligned_frame, human_gap
 from baselines.uniskill.model import UniSkillNet
-from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
-from roboreel.training import checkpoint as ckpt_io
+from roboreel.policies.base import EnvSpec, Episode
+from roboreel.policies.learned import TrainedPolicy, check_visuals, checkpoint_provenance
 from roboreel.training.data import resize_depth, resize_images
 
 
-class UniSkillPolicy(Policy):
+class UniSkillPolicy(TrainedPolicy):
     """Args:
         checkpoint: a `train.py` checkpoint (``last.pt``); its EMA weights if it has them.
         name, condition: the policy and training condition, to name the train command if missing.
@@ -43,7 +42,7 @@ class UniSkillPolicy(Policy):
     def __init__(self, checkpoint: str, name: str = "uniskill", condition: str = "ND",
                  allow_visual_mismatch: bool = False):
         self.path, self.allow = str(checkpoint), allow_visual_mismatch
-        self.ckpt = ckpt_io.load(self.path, train_command(name, condition))
+        self.ckpt = self.load_checkpoint(self.path, name, condition)
         a = self.ckpt["model_args"]
         self.cameras, self.prompt_camera, self.gap = tuple(a["cameras"]), a["prompt_camera"], int(a["skill_gap"])
         self.net = UniSkillNet(a["isd"], a["diffusion"], self.cameras, a["image_size"], self.ckpt["stats"],

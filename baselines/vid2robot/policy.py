@@ -19,13 +19,12 @@ import numpy as np
 import torch
 
 from baselines.vid2robot.learner import build_net
-from roboreel.policies.base import EnvSpec, Episode, Policy
-from roboreel.policies.learned import check_visuals, checkpoint_provenance, train_command
-from roboreel.training import checkpoint as ckpt_io
+from roboreel.policies.base import EnvSpec, Episode
+from roboreel.policies.learned import TrainedPolicy, check_visuals, checkpoint_provenance
 from roboreel.training.data import prompt_indices, resize_images
 
 
-class Vid2RobotPolicy(Policy):
+class Vid2RobotPolicy(TrainedPolicy):
     """Args:
         checkpoint: a `train.py` checkpoint (``last.pt``); its EMA weights if it has them.
         name, condition: the policy and training condition, to name the train command if missing.
@@ -43,7 +42,7 @@ class Vid2RobotPolicy(Policy):
                  execute: int | None = None):
         self.path, self.allow, self.blank = str(checkpoint), allow_visual_mismatch, blank_cameras
         self.decoding = decoding
-        self.ckpt = ckpt_io.load(self.path, train_command(name, condition))
+        self.ckpt = self.load_checkpoint(self.path, name, condition)
         args = self.ckpt["model_args"]
         self.cameras, self.prompt_camera = tuple(args["cameras"]), args["prompt_camera"]
         self.net = build_net(args["net"], self.cameras, self.ckpt["tasks"], self.ckpt["stats"])

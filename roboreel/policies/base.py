@@ -128,6 +128,11 @@ class Policy:
 
     watches = classmethod(_watches)
 
+    @classmethod
+    def preflight(cls, model) -> None:
+        """Raise what would stop a build from `model` (its config's `model` node), told before
+        the run renders demos or builds an env: a missing checkpoint. Nothing by default."""
+
     def setup(self, spec: EnvSpec) -> None:
         """Once per run, before the first `reset`."""
         self.spec = spec

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from roboreel.policies.base import EnvSpec
+from roboreel.policies.base import EnvSpec, Policy
+from roboreel.training import checkpoint as ckpt_io
 
 
 class VisualMismatchError(ValueError):
@@ -57,3 +58,25 @@ def checkpoint_provenance(ckpt: dict, mismatch: list[str]) -> dict:
 def train_command(policy: str, condition: str) -> str:
     """The command that writes `policy`'s checkpoint for a training condition (ND or WD, a suite name)."""
     return f"python train.py policy={policy} suite={condition}"
+
+
+class TrainedPolicy(Policy):
+    """A policy built from a `train.py` checkpoint (its config's ``model.checkpoint``).
+
+    A missing one is found from the config (`preflight`) before the run renders its demos
+    (minutes, the first time a suite runs) or builds an env, and named with its train command.
+    """
+
+    train_suffix = ""  # what the train command adds to `train_command` (PointPolicy: its task)
+
+    @classmethod
+    def train_command(cls, name: str, condition: str) -> str:
+        return train_command(name, condition) + cls.train_suffix
+
+    @classmethod
+    def preflight(cls, model) -> None:
+        ckpt_io.require(model.checkpoint, cls.train_command(model.name, model.condition))
+
+    @classmethod
+    def load_checkpoint(cls, path: str, name: str, condition: str) -> dict:
+        return ckpt_io.load(path, cls.train_command(name, condition))

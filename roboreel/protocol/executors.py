@@ -60,6 +60,14 @@ def watches_demo(cfg: DictConfig) -> bool:
     return bool(watches(cfg.policy.model)) if callable(watches) else bool(policy_class_attr(cfg, "uses_demo"))
 
 
+def preflight(cfg: DictConfig) -> None:
+    """What would stop the policy's build (a missing checkpoint), raised from its config alone
+    before the run renders demos or builds an env (`Policy.preflight`)."""
+    check = policy_class_attr(cfg, "preflight", None)
+    if callable(check):
+        check(cfg.policy.model)
+
+
 def resolve_workers(value, todo: int) -> int:
     """`eval.workers`: a positive count, or `auto` (the cores free now, at most one per rollout)."""
     if str(value) == "auto":

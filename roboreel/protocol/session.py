@@ -89,6 +89,8 @@ class RunSession:
         if len(todo) < len(plan):
             log.info("resuming %s: %d of %d rollouts already recorded", self.records.path, len(plan) - len(todo), len(plan))
         demo_ids = demo_keys(plan, self.task)
+        if todo:
+            executors.preflight(self.cfg)  # a missing checkpoint before minutes of demo rendering
         self._render_demos(demo_ids)
         bar = tqdm(total=len(todo), desc=f"{self.label}/{self.cfg.policy.name}/{self.task} run{e.run}",
                    disable=not e.progress_bar, unit="rollout", dynamic_ncols=True)

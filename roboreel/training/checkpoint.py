@@ -59,12 +59,18 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def load(path: str | Path, train_command: str = "") -> dict:
-    """The checkpoint at `path`; a missing or torn file is a `CheckpointError` naming `train_command`."""
+def require(path: str | Path, train_command: str = "") -> Path:
+    """`path` if it is a file, else a `CheckpointError` naming `train_command`."""
     path = Path(path).expanduser()
     if not path.is_file():
         hint = f"; train it with `{train_command}`" if train_command else ""
         raise CheckpointError(f"no checkpoint at {path}{hint} (or point policy.checkpoint=PATH at one)")
+    return path
+
+
+def load(path: str | Path, train_command: str = "") -> dict:
+    """The checkpoint at `path`; a missing or torn file is a `CheckpointError` naming `train_command`."""
+    path = require(path, train_command)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as exc:  # noqa: BLE001  (a torn or foreign file: say which)

@@ -10,10 +10,13 @@ from roboreel.policies.reference import ZeroMotionPolicy
 
 
 class CrashingPolicy(ZeroMotionPolicy):
-    """Holds still, but raises inside `act` on the rollouts listed in `crash_on`."""
+    """Holds still, but raises inside `act` on the rollouts listed in `crash_on` (while the file
+    `crash_while` exists, when given: a server that is down, then up)."""
 
-    def __init__(self, crash_on=(1,)):
-        self.crash_on = set(crash_on)
+    def __init__(self, crash_on=(1,), crash_while: str | None = None):
+        from pathlib import Path
+
+        self.crash_on = set(crash_on) if crash_while is None or Path(crash_while).exists() else set()
 
     def reset(self, episode):
         super().reset(episode)

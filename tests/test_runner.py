@@ -87,6 +87,34 @@ def test_same_config_resumes_without_redoing(compose, tmp_path):
     assert text.startswith(first) and len(text.splitlines()) == 3
 
 
+def test_errored_rollouts_run_again_only_when_asked_and_their_records_are_kept(compose, tmp_path):
+    """A resumed run keeps an errored rollout (a record like any other); `eval.retry_errors=true`
+    runs it again once the cause is gone (the flag file: a server that was down), and keeps the
+    errored record beside the run file, where the tables do not read it."""
+    from roboreel.results.records import read_records
+
+    down = tmp_path / "server_down"
+    down.touch()
+    base = (*FAST, "policy=zero", "policy.model._target_=tests.policies.CrashingPolicy", "+policy.model.crash_on=[1]",
+            f"+policy.model.crash_while={down}", "eval.rollouts=3", "task.max_episode_steps=8",
+            f"results_dir={tmp_path / 'results'}")
+    roboreel.run(compose(*base))
+    cell = tmp_path / "results/PD-clean/zero/pick_cube"
+    first = _lines(cell / "run0.jsonl")
+    assert [r["failure_reason"] for r in first] == ["timeout", "policy_error", "timeout"]
+    down.unlink()
+    roboreel.run(compose(*base))  # resumed: nothing to do, the error stands
+    assert _lines(cell / "run0.jsonl") == first
+    roboreel.run(compose(*base, "eval.retry_errors=true"))
+    again = sorted(_lines(cell / "run0.jsonl"), key=lambda r: r["rollout"])
+    assert [r["failure_reason"] for r in again] == ["timeout", "timeout", "timeout"]
+    assert [again[0], again[2]] == [first[0], first[2]] and again[1]["config_hash"] == first[1]["config_hash"]
+    (aside,) = cell.glob("run0.jsonl.*.errors")
+    assert _lines(aside) == [first[1]]
+    frame = read_records(tmp_path / "results")
+    assert len(frame) == 3 and not frame["failure_reason"].isin(["policy_error"]).any()
+
+
 @pytest.mark.parametrize("policy, trains", [
     ("vid2robot_tiny", "policy=vid2robot_tiny suite=ND`"), ("uniskill_tiny", "policy=uniskill_tiny suite=ND`"),
     ("vid_pi05_uniform_tiny", "policy=vid_pi05_uniform_tiny suite=ND`"),

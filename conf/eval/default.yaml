@@ -7,4 +7,5 @@ progress_bar: true
 demo: paired           # paired | shuffled (another task's video, same id) | blank (black, same length)
 executor: serial       # serial (the reference) | workers (eval.workers processes) | gpu (ManiSkill GPU sim)
 workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record
+retry_errors: false    # true: the run's policy_error / env_error rollouts run again (their records kept in run<K>.jsonl.<time>.errors)
 save_videos: 0         # the first K rollouts of each run as MP4 (cameras beside the demo) + the cell's contact sheet: <cell>/videos/

@@ -6,14 +6,17 @@ schema, in one place. A killed job loses at most the rollouts in flight (each li
 written with one `write`, flushed and fsynced; a torn last line is ignored on reading).
 Re-running the same job resumes: rollouts already in the file are skipped. Records made
 with another config (a different config hash) are never mixed in: the job refuses and
-says how to proceed, or, with `overwrite=true`, moves the old file aside first. A run
-file has one writer at a time (`RunFileLock`): a second job on it refuses.
+says how to proceed, or, with `overwrite=true`, moves the old file aside first. Errored
+rollouts (`policy_error`, `env_error`: a policy server that was down, a bug fixed since) are
+records like any other, until `eval.retry_errors=true` moves them aside and runs them again.
+A run file has one writer at a time (`RunFileLock`): a second job on it refuses.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import os
 import time
 from dataclasses import dataclass, field
@@ -24,6 +27,9 @@ from roboreel.protocol.identity import record_path
 from roboreel.protocol.lock import RunFileLock
 
 FAILURE_REASONS = (None, "timeout", "policy_error", "env_error")
+ERROR_REASONS = frozenset({"policy_error", "env_error"})  # the rollout broke: not the policy's result on the task
+
+log = logging.getLogger("roboreel")
 
 
 @dataclass
@@ -142,18 +148,39 @@ class RecordLog:
         overwrite: move a file with other-config records aside instead of refusing.
         same_start: whether a record started from the state this job would start it from
             (the session compares bank entry digests); records failing it are a mismatch too.
+        retry_errors: run the errored rollouts again; their records move to
+            ``<name>.<time>.errors`` (kept; the tables read ``run<K>.jsonl`` only).
     """
 
-    def __init__(self, path: Path, config_hash: str, overwrite: bool = False, same_start=None):
+    def __init__(self, path: Path, config_hash: str, overwrite: bool = False, same_start=None,
+                 retry_errors: bool = False):
         self.path, self.config_hash = Path(path), config_hash
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.lock = RunFileLock(self.path)
         self.lock.acquire()
         try:
             self._load(overwrite, same_start)
+            if retry_errors:
+                self._set_errors_aside()
         except BaseException:
             self.lock.release()
             raise
+
+    def _set_errors_aside(self) -> None:
+        """Rewrite the run file without its errored records, which go to a side file first
+        (a crash in between leaves them twice, never lost)."""
+        errored = [r for r in self.records if r.failure_reason in ERROR_REASONS]
+        if not errored:
+            return
+        kept = [r for r in self.records if r.failure_reason not in ERROR_REASONS]
+        aside = self.path.with_name(f"{self.path.name}.{time.strftime('%Y%m%d-%H%M%S')}.errors")
+        _write_lines(aside, errored)
+        tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        _write_lines(tmp, kept)
+        os.replace(tmp, self.path)
+        self.records, self.done = kept, {r.rollout for r in kept}
+        log.warning("%s: %d errored rollouts (%s) run again; their records are kept in %s", self.path, len(errored),
+                    ", ".join(str(r.rollout) for r in errored[:10]), aside.name)
 
     def _load(self, overwrite: bool, same_start) -> None:
         existing = read_run_file(self.path) if self.path.exists() else []
@@ -199,6 +226,13 @@ class RecordLog:
 
     def close(self) -> None:
         self.lock.release()
+
+
+def _write_lines(path: Path, records: list[RolloutRecord]) -> None:
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.writelines(r.to_json() + "\n" for r in records)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def record_template(**fields: Any) -> dict:

@@ -68,7 +68,8 @@ class RunSession:
         # Records are checked against the entries they started from, not the bank file:
         # growing the bank (appending entries) leaves them valid and resumable.
         self.records = RecordLog(record_path(root, self.label, cfg.policy.name, self.task, e.run),
-                                 config_hash(cfg), overwrite=cfg.overwrite, same_start=self.bank.started_record)
+                                 config_hash(cfg), overwrite=cfg.overwrite, same_start=self.bank.started_record,
+                                 retry_errors=e.retry_errors)
         p = cfg.policy
         self.template = record_template(
             task=self.task, suite=self.label, policy=p.name, family=p.family, order=int(p.order),

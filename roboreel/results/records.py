@@ -47,7 +47,6 @@ RECORD_COLUMNS = (
     "file",
     "line",
 )
-ERROR_REASONS = frozenset({"policy_error", "env_error"})
 RUN_FILE_PATTERN = re.compile(r"run(\d+)\.jsonl$")
 
 

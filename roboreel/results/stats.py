@@ -16,7 +16,7 @@ from decimal import ROUND_HALF_UP, Decimal
 import pandas as pd
 from scipy.stats import binomtest
 
-from roboreel.results.records import ERROR_REASONS
+from roboreel.protocol.records import ERROR_REASONS
 
 PAPER_ROLLOUTS = 20
 

@@ -174,7 +174,7 @@ class RecordLog:
             return
         kept = [r for r in self.records if r.failure_reason not in ERROR_REASONS]
         aside = self.path.with_name(f"{self.path.name}.{time.strftime('%Y%m%d-%H%M%S')}.errors")
-        _write_lines(aside, errored)
+        _write_lines(aside, errored, "a")  # appended: a second retry within the second loses nothing
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
         _write_lines(tmp, kept)
         os.replace(tmp, self.path)
@@ -228,8 +228,8 @@ class RecordLog:
         self.lock.release()
 
 
-def _write_lines(path: Path, records: list[RolloutRecord]) -> None:
-    with open(path, "w", encoding="utf-8") as fh:
+def _write_lines(path: Path, records: list[RolloutRecord], mode: str = "w") -> None:
+    with open(path, mode, encoding="utf-8") as fh:
         fh.writelines(r.to_json() + "\n" for r in records)
         fh.flush()
         os.fsync(fh.fileno())

@@ -83,7 +83,7 @@ def test_server_failures_are_recorded_and_the_run_goes_on(compose, tmp_path):
     for rec, message in zip(recs, ["policy server error.*Traceback.*CUDA out of memory",
                                    "TimeoutError.*timeout_s=0.5",
                                    r"actions of shape \(4, 7\); expected \(H, 8\)",
-                                   "unreachable.*ConnectionRefused"], strict=True):
+                                   "unreachable.*ConnectionRefused.*eval.retry_errors=true"], strict=True):
         assert re.search(message, rec["error"], re.S), rec["error"]
 
 

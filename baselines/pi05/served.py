@@ -18,12 +18,15 @@ the traceback as a text frame, then closes), a timeout, or actions of the wrong 
 from __future__ import annotations
 
 import json
+import logging
 
 import numpy as np
 
 from baselines.pi05.inputs import DemoFrames, Prompt, state_vector, watches
 from roboreel.policies.base import ACTION_DIM, EnvSpec, Policy
 from roboreel.training.data import resize_images
+
+log = logging.getLogger("roboreel")
 
 DEFAULT_KEYS = {"images": {"observation/image": "front", "observation/wrist_image": "hand"},
                 "state": "observation/state", "prompt": "prompt",
@@ -101,6 +104,7 @@ class ServedPi05Policy(Policy):
             self.client()
         except ServedPolicyError as e:  # every rollout will record it; the run goes on
             self.connect_error = str(e)
+            log.warning("%s: every rollout of this run will record it as a policy_error", e)
 
     def client(self):
         if self._client is None:
@@ -108,7 +112,8 @@ class ServedPi05Policy(Policy):
                 self._client = openpi_client(self.uri, self.api_key, self.connect_timeout_s, self.timeout_s)
             except Exception as e:  # noqa: BLE001  (refused, timed out, not an openpi server)
                 raise ServedPolicyError(f"policy server {self.uri} unreachable ({type(e).__name__}: {e}); "
-                                        "start it (openpi: scripts/serve_policy.py) or set policy.model.uri") from None
+                                        "start it (openpi: scripts/serve_policy.py) or set policy.model.uri, then "
+                                        "eval.retry_errors=true runs these rollouts again") from None
             self.metadata = self._client.get_server_metadata()
         return self._client
 

@@ -355,5 +355,6 @@ def format_table_text(df: pd.DataFrame) -> str:
     for _, row in frame[frame["not_run"].notna()].iterrows():
         lines.append(f"-- not run: {row['display_name']} {row['task']}: {row['not_run']}")
     if frame["n_errors"].fillna(0).sum():
-        lines.append(f"‡ {int(frame['n_errors'].sum())} errored rollouts, counted as failures")
+        lines.append(f"‡ {int(frame['n_errors'].sum())} errored rollouts, counted as failures "
+                     "(once the cause is fixed, eval.retry_errors=true runs them again)")
     return "\n".join(lines)

@@ -45,6 +45,15 @@ def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
     assert checked > 0
 
 
+@pytest.mark.parametrize("policy", ["oracle", "seedo"])
+def test_a_policy_without_a_learner_is_refused_naming_those_with_one(compose_train, tmp_path, policy):
+    from roboreel.training.loop import NotTrainableError, Trainer
+
+    with pytest.raises(NotTrainableError, match=rf"policy={policy} has no learner.*trains: .*uniskill_tiny.*vid2robot_tiny") as err:
+        Trainer(compose_train(f"policy={policy}", f"checkpoints_dir={tmp_path}"))
+    assert "oracle" not in str(err.value).split("trains: ")[1] and not list(tmp_path.iterdir())
+
+
 def test_loaders_refuse_evaluation_data_and_name_the_fix(standin_data, compose_train, tmp_path):
     from roboreel.training.data import TrainingSet
 

@@ -40,6 +40,28 @@ log = logging.getLogger("roboreel.train")
 RESUMABLE_KEYS = ("steps", "checkpoint_every", "log_every", "threads", "overwrite", "out_dir", "device")
 
 
+class NotTrainableError(ValueError):
+    """train.py was given a policy with no learner (a reference or plan-based policy)."""
+
+
+def trainable_policies() -> list[str]:
+    """The policies whose composed config has a learner (what train.py trains). Composes every
+    policy config, so it is asked only to name them in an error."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from roboreel.results.metadata import default_conf_dirs
+    from roboreel.sweeps import known_policies
+
+    def learned() -> list[str]:
+        return [n for n in known_policies() if compose("train", overrides=[f"policy={n}"]).policy.get("learner")]
+
+    if GlobalHydra.instance().is_initialized():  # inside train.py's Hydra app
+        return learned()
+    with initialize_config_dir(config_dir=str(default_conf_dirs()[0]), version_base="1.3"):
+        return learned()
+
+
 class EMA:
     """Exponential moving average of a model's weights, with the warm-up of diffusers'
     EMAModel: decay = 1 - (1 + step) ** -power, capped at `max_decay`; with no `power`, a
@@ -109,6 +131,9 @@ class Trainer:
         if cfg.train.threads:
             torch.set_num_threads(int(cfg.train.threads))
         self.config = OmegaConf.to_container(cfg, resolve=True)
+        if cfg.policy.get("learner") is None:
+            raise NotTrainableError(f"policy={cfg.policy.name} has no learner (policy.learner is null): it is not trained. "
+                                    f"Policies train.py trains: {', '.join(trainable_policies())}")
         self.learner = build(cfg.policy.learner)
         self.tasks = tasks_of(cfg)
         self.data = self.load_data(cfg)

@@ -215,6 +215,14 @@ def test_oracle_solves_a_sample_of_every_shipped_bank(key):
     _solve_sample(key, slice(None))
 
 
+def test_an_empty_bank_is_refused_before_anything_is_written(tmp_path):
+    from roboreel.banks.build import build_bank
+
+    with pytest.raises(ValueError, match="size=0: a bank holds at least 1 entry"):
+        build_bank("push_cube", False, size=0, data_dir=tmp_path / "banks")
+    assert not (tmp_path / "banks").exists()
+
+
 def test_bank_build_resumes_where_it_stopped(tmp_path):
     from roboreel.banks.build import build_bank
 

@@ -151,6 +151,9 @@ def build_bank(task: str, distract: bool, size: int = 300, data_dir: Path | None
 
     Returns the bank's manifest entry.
     """
+    if int(size) < 1:
+        raise ValueError(f"size={size}: a bank holds at least 1 entry (the protocol reads 60: 3 runs x 20 rollouts; "
+                         "the shipped banks hold 300)")
     import mani_skill
 
     from roboreel.oracles import SOLVERS, PandaPlanner, run_solver

@@ -100,7 +100,7 @@ def test_errored_rollouts_run_again_only_when_asked_and_their_records_are_kept(c
             f"results_dir={tmp_path / 'results'}")
     roboreel.run(compose(*base))
     cell = tmp_path / "results/PD-clean/zero/pick_cube"
-    first = _lines(cell / "run0.jsonl")
+    first, raw = _lines(cell / "run0.jsonl"), (cell / "run0.jsonl").read_text().splitlines()
     assert [r["failure_reason"] for r in first] == ["timeout", "policy_error", "timeout"]
     down.unlink()
     roboreel.run(compose(*base))  # resumed: nothing to do, the error stands
@@ -108,9 +108,10 @@ def test_errored_rollouts_run_again_only_when_asked_and_their_records_are_kept(c
     roboreel.run(compose(*base, "eval.retry_errors=true"))
     again = sorted(_lines(cell / "run0.jsonl"), key=lambda r: r["rollout"])
     assert [r["failure_reason"] for r in again] == ["timeout", "timeout", "timeout"]
-    assert [again[0], again[2]] == [first[0], first[2]] and again[1]["config_hash"] == first[1]["config_hash"]
+    assert (cell / "run0.jsonl").read_text().splitlines()[:2] == [raw[0], raw[2]]  # kept byte for byte
+    assert again[1]["config_hash"] == first[1]["config_hash"]
     (aside,) = cell.glob("run0.jsonl.*.errors")
-    assert _lines(aside) == [first[1]]
+    assert aside.read_text().splitlines() == [raw[1]]
     frame = read_records(tmp_path / "results")
     assert len(frame) == 3 and not frame["failure_reason"].isin(["policy_error"]).any()
 

@@ -167,20 +167,22 @@ class RecordLog:
             raise
 
     def _set_errors_aside(self) -> None:
-        """Rewrite the run file without its errored records, which go to a side file first
-        (a crash in between leaves them twice, never lost)."""
-        errored = [r for r in self.records if r.failure_reason in ERROR_REASONS]
+        """Rewrite the run file without its errored records' lines, which go to a side file first
+        (a crash in between leaves them twice, never lost); every other line is kept as it was."""
+        errored = {r.rollout for r in self.records if r.failure_reason in ERROR_REASONS}
         if not errored:
             return
-        kept = [r for r in self.records if r.failure_reason not in ERROR_REASONS]
+        lines = self.path.read_text(encoding="utf-8").splitlines(keepends=True)
+        out = [line for line in lines if _rollout_of(line) not in errored]
         aside = self.path.with_name(f"{self.path.name}.{time.strftime('%Y%m%d-%H%M%S')}.errors")
-        _write_lines(aside, errored, "a")  # appended: a second retry within the second loses nothing
+        _write_lines(aside, [line for line in lines if _rollout_of(line) in errored], "a")  # a second retry within the second appends
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        _write_lines(tmp, kept)
+        _write_lines(tmp, out)
         os.replace(tmp, self.path)
-        self.records, self.done = kept, {r.rollout for r in kept}
+        self.records = [r for r in self.records if r.rollout not in errored]
+        self.done -= errored
         log.warning("%s: %d errored rollouts (%s) run again; their records are kept in %s", self.path, len(errored),
-                    ", ".join(str(r.rollout) for r in errored[:10]), aside.name)
+                    ", ".join(map(str, sorted(errored)[:10])), aside.name)
 
     def _load(self, overwrite: bool, same_start) -> None:
         existing = read_run_file(self.path) if self.path.exists() else []
@@ -228,9 +230,17 @@ class RecordLog:
         self.lock.release()
 
 
-def _write_lines(path: Path, records: list[RolloutRecord], mode: str = "w") -> None:
+def _rollout_of(line: str) -> int | None:
+    """The rollout a run-file line records (None for a line that is no record)."""
+    try:
+        return json.loads(line).get("rollout")
+    except (json.JSONDecodeError, AttributeError):
+        return None
+
+
+def _write_lines(path: Path, lines: list[str], mode: str = "w") -> None:
     with open(path, mode, encoding="utf-8") as fh:
-        fh.writelines(r.to_json() + "\n" for r in records)
+        fh.writelines(lines)
         fh.flush()
         os.fsync(fh.fileno())
 

@@ -11,7 +11,8 @@ A line that is not valid JSON (a job killed mid-write leaves a truncated last li
 skipped with a ``RecordWarning``. What the reader cannot vouch for is refused with a
 ``RecordError`` naming the file: a ``success`` that is not a boolean, two lines for one
 ``(run, rollout)`` of a cell (the writer never writes a rollout twice: a resumed job
-appends only missing ones, and ``overwrite=true`` moves the old file aside).
+appends only missing ones, ``overwrite=true`` moves the old file aside, and
+``eval.retry_errors=true`` moves an errored rollout's line aside before running it again).
 """
 
 from __future__ import annotations

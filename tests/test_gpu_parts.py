@@ -143,10 +143,11 @@ def test_the_gpu_envs_on_one_cpu_sub_env_give_the_serial_records(compose, settin
     assert all(r.error is None and r.final_state_sha256 for r in runs["gpu"])
 
 
-def test_an_unreachable_gpu_physx_library_stops_the_job_naming_the_file_and_the_fix(compose, tmp_path, monkeypatch):
+def test_an_unreachable_or_unloadable_gpu_physx_library_stops_the_job_naming_the_fix(compose, tmp_path, monkeypatch):
     """SAPIEN fetches its GPU PhysX library from GitHub at first use: on a CUDA machine with no
     route there (this workplace's GPU machines, an offline compute node) the job stops before any
-    record, naming the file, the URL and where to unzip it."""
+    record, naming the file, the URL and where to unzip it; a library that is there but does not
+    load is named as that."""
     import requests
     import sapien
 
@@ -168,3 +169,9 @@ def test_an_unreachable_gpu_physx_library_stops_the_job_naming_the_file_and_the_
         roboreel.run(compose("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "eval.executor=gpu",
                              "policy=zero", f"results_dir={tmp_path / 'results'}"))
     assert not list(tmp_path.glob("results/**/*.jsonl"))
+    # Fetched but not loadable (no libcuda.so here; elsewhere, a file that is no library): the load is named.
+    (lib,) = (tmp_path / "home/.sapien/physx").glob("*/")
+    (lib / "libPhysXGpu_64.so").write_bytes(b"not a library")
+    with pytest.raises(GPUUnavailable, match=r"could not load its GPU PhysX library .*libPhysXGpu_64\.so.*libcuda\.so"):
+        roboreel.run(compose("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "eval.executor=gpu",
+                             "policy=zero", f"results_dir={tmp_path / 'results'}"))

@@ -78,14 +78,20 @@ def enable_physx_gpu() -> None:
     folder = Path.home() / ".sapien" / "physx" / version
     arch = "linux-aarch64-so" if platform.machine() in ("aarch64", "arm64") else "linux-so"
     url = f"https://github.com/sapien-sim/physx-precompiled/releases/download/{version}/{arch}.zip"
+    lib = folder / "libPhysXGpu_64.so"
     try:
         sapien.physx.enable_gpu()
     except (OSError, zipfile.BadZipFile) as exc:  # requests' errors are OSErrors; so is a library that will not load
+        why, instead = f"{type(exc).__name__}: {str(exc)[:200]}", "else use eval.executor=serial or eval.executor=workers"
+        if lib.is_file():  # fetched: loading it (or the driver) failed
+            raise GPUUnavailable(
+                f"eval.executor=gpu: SAPIEN could not load its GPU PhysX library {lib} ({why}). SAPIEN opens the "
+                "driver as libcuda.so: where only libcuda.so.1 is installed, a libcuda.so link to it on the loader "
+                f"path is needed; a torn download is fixed by deleting {folder}; {instead}") from exc
         raise GPUUnavailable(
-            f"eval.executor=gpu needs SAPIEN's GPU PhysX library {folder / 'libPhysXGpu_64.so'}, which SAPIEN fetches "
-            f"from {url} at first use; that failed here ({type(exc).__name__}: {str(exc)[:200]}). On a machine with no "
-            f"route to GitHub (an offline compute node), download that zip elsewhere and unzip it into {folder} (under "
-            "the HOME the job runs with); else use eval.executor=serial or eval.executor=workers") from exc
+            f"eval.executor=gpu needs SAPIEN's GPU PhysX library {lib}, which SAPIEN fetches from {url} at first use; "
+            f"that failed here ({why}). On a machine with no route to GitHub (an offline compute node), download "
+            f"that zip elsewhere and unzip it into {folder} (under the HOME the job runs with); {instead}") from exc
 
 
 def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None) -> dict:

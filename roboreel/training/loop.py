@@ -134,6 +134,10 @@ class Trainer:
         if cfg.policy.get("learner") is None:
             raise NotTrainableError(f"policy={cfg.policy.name} has no learner (policy.learner is null): it is not trained. "
                                     f"Policies train.py trains: {', '.join(trainable_policies())}")
+        pretrained = cfg.policy.get("pretrained")
+        if pretrained and not Path(str(pretrained)).expanduser().exists():  # found before minutes of data loading
+            raise FileNotFoundError(f"policy.pretrained={pretrained}: no such file or folder (the local weights to start "
+                                    "from; policy.pretrained=null starts from random weights, and the records say so)")
         self.learner = build(cfg.policy.learner)
         self.tasks = tasks_of(cfg)
         self.data = self.load_data(cfg)

@@ -54,12 +54,17 @@ def test_a_policy_without_a_learner_is_refused_naming_those_with_one(compose_tra
     assert "oracle" not in str(err.value).split("trains: ")[1] and not list(tmp_path.iterdir())
 
 
-def test_missing_pretrained_weights_are_named_before_the_data_is_read(compose_train, tmp_path):
+@pytest.mark.parametrize("override, error, match", [
+    ("policy.pretrained={tmp}/vit.pt", FileNotFoundError, r"policy.pretrained=.*vit\.pt: no such file.*null starts from random"),
+    ("train.device=tpu", ValueError, "train.device=tpu is no torch device.*auto, cpu, cuda"),
+])
+def test_missing_weights_or_a_bad_device_are_named_before_the_data_is_read(compose_train, tmp_path, override, error,
+                                                                            match):
     from roboreel.training.loop import Trainer
 
-    with pytest.raises(FileNotFoundError, match=r"policy.pretrained=.*vit\.pt: no such file.*null starts from random"):
-        Trainer(compose_train("policy=vid2robot_tiny", f"policy.pretrained={tmp_path / 'vit.pt'}",
-                              f"data.root={tmp_path / 'no_data'}", f"checkpoints_dir={tmp_path / 'ckpt'}"))
+    with pytest.raises(error, match=match):  # no data under data.root: the data would be refused otherwise
+        Trainer(compose_train("policy=vid2robot_tiny", override.format(tmp=tmp_path), f"data.root={tmp_path / 'no_data'}",
+                              f"checkpoints_dir={tmp_path / 'ckpt'}"))
     assert not (tmp_path / "ckpt").exists()
 
 

@@ -96,7 +96,10 @@ def train_device(name: str) -> torch.device:
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise ValueError(f"train.device={name}, but torch sees no CUDA device here; use train.device=cpu")
-    return torch.device(name)
+    try:
+        return torch.device(name)
+    except RuntimeError as exc:
+        raise ValueError(f"train.device={name} is no torch device ({exc}); use auto, cpu, cuda or cuda:N") from None
 
 
 def tasks_of(cfg: DictConfig) -> list[str]:
@@ -140,6 +143,7 @@ class Trainer:
                                     "from; policy.pretrained=null starts from random weights, and the records say so)")
         self.learner = build(cfg.policy.learner)
         self.tasks = tasks_of(cfg)
+        self.device = train_device(cfg.train.device)  # a bad device fails before the data is read
         self.data = self.load_data(cfg)
         if getattr(self.learner, "per_task", False):  # one model per task: <out_dir>/<task>/last.pt
             self.out = self.out / self.tasks[0]
@@ -147,7 +151,6 @@ class Trainer:
                  self.data.fingerprint[:12])
         torch.manual_seed(cfg.train.seed)
         self.rng = np.random.default_rng(cfg.train.seed)
-        self.device = train_device(cfg.train.device)
         self.model = self.learner.build_model(self.data.stats, self.tasks).to(self.device)
         self.opt, self.sched = self.learner.optimizer(self.model, int(cfg.train.steps))
         power, decay = getattr(self.learner, "ema_power", None), getattr(self.learner, "ema_decay", None)

@@ -173,11 +173,11 @@ class RecordLog:
         if not errored:
             return
         lines = self.path.read_text(encoding="utf-8").splitlines(keepends=True)
-        out = [line for line in lines if _rollout_of(line) not in errored]
+        moved = [_rollout_of(line) in errored for line in lines]
         aside = self.path.with_name(f"{self.path.name}.{time.strftime('%Y%m%d-%H%M%S')}.errors")
-        _write_lines(aside, [line for line in lines if _rollout_of(line) in errored], "a")  # a second retry within the second appends
+        _write_lines(aside, [line for line, m in zip(lines, moved, strict=True) if m], "a")  # a second retry within the second appends
         tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        _write_lines(tmp, out)
+        _write_lines(tmp, [line for line, m in zip(lines, moved, strict=True) if not m])
         os.replace(tmp, self.path)
         self.records = [r for r in self.records if r.rollout not in errored]
         self.done -= errored

@@ -73,6 +73,7 @@ class EvalConfig:
     workers: Any = "auto"  # a count >= 1, or auto (the free cores); only for executor=workers
     save_videos: int = 0  # film the first K rollouts of each run (roboreel.protocol.videos); never changes a record
     retry_errors: bool = False  # run the policy_error / env_error rollouts again (their records kept aside)
+    camera_render: str = "on_demand"  # on_demand (when read) | every_step (ManiSkill's way); never changes a record
 
 
 @dataclass

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from roboreel.policies.base import Policy
+from roboreel.policies.base import Policy, SimplePolicy
 from roboreel.policies.oracle import OraclePolicy
 from roboreel.policies.reference import ZeroMotionPolicy
 
@@ -231,3 +231,79 @@ class RecordingOracle(OraclePolicy):
         self.chunks.append(np.asarray(chunk, np.float32))
         np.savez(f"{self.record_to}/rollout{self._rollout}.npz", *self.chunks)
         return chunk
+
+
+class PixelChunkPolicy(SimplePolicy):
+    """Acts on what its cameras show: each chunk holds the arm's joints plus an offset made from the
+    frames' pixels, and its notes carry a digest of every frame it was handed (what the camera
+    rendering modes must agree on, frame for frame)."""
+
+    observations = ("proprio", "images")
+
+    def __init__(self, chunk: int = 4, cameras=("front", "hand")):
+        self.chunk, self.cameras = int(chunk), tuple(cameras)
+
+    def reset(self, episode):
+        import hashlib
+
+        self._seen = hashlib.sha256()
+
+    def act(self, obs):
+        offset = np.zeros(8, np.float32)
+        for k, cam in enumerate(self.cameras):
+            img = np.ascontiguousarray(obs["images"][cam])
+            self._seen.update(img.tobytes())
+            offset[k::2] += (img.reshape(-1, 3).mean(0)[k % 3] / 255.0 - 0.5) * 0.2
+        hold = np.hstack([obs["proprio"][:7], 1.0]).astype(np.float32) + offset
+        return np.repeat(hold[None], self.chunk, axis=0) + np.arange(self.chunk, dtype=np.float32)[:, None] * 0.01
+
+    def info(self):
+        return {"frames_sha256": self._seen.hexdigest()}
+
+
+class HistoryChunkPolicy(Policy):
+    """Plans 4-step chunks from its last two observations (the front camera's mean and the joints), as
+    UniSkill does. `inside=False`: it answers the chunk and reads the step before each decision through
+    `history` / `observe`; `inside=True`: it is asked every step and queues the chunk itself (LeRobot's
+    `select_action`). Both must execute the same actions."""
+
+    cameras = ("front",)
+    observations = ("proprio", "images")
+
+    def __init__(self, inside: bool = False, chunk: int = 4):
+        from collections import deque
+
+        self.inside, self.chunk, self.history = bool(inside), int(chunk), 1 if inside else 2
+        self._deque = deque
+
+    def setup(self, spec):
+        super().setup(spec)
+        self.frames = [self._deque(maxlen=2) for _ in range(spec.num_envs)]
+        self.queue = [self._deque() for _ in range(spec.num_envs)]
+
+    def reset(self, episodes, env_idx):
+        for i in env_idx:
+            self.frames[int(i)].clear()
+            self.queue[int(i)].clear()
+
+    def observe(self, obs, env_idx):
+        for b, i in enumerate(env_idx):
+            frame = np.hstack([obs["proprio"][b][:7], obs["images"]["front"][b].mean() / 255.0]).astype(np.float32)
+            hist = self.frames[int(i)]
+            if not hist:
+                hist.append(frame)
+            hist.append(frame)
+
+    def _plan(self, i):
+        prev, now = self.frames[i]
+        hold = np.hstack([now[:7] + 0.5 * (now[:7] - prev[:7]) + 0.1 * (now[7] - prev[7]), 1.0]).astype(np.float32)
+        return hold[None] + np.arange(self.chunk, dtype=np.float32)[:, None] * 0.02
+
+    def act(self, obs, env_idx):
+        self.observe(obs, env_idx)
+        if not self.inside:
+            return np.stack([self._plan(int(i)) for i in env_idx])
+        for i in env_idx:
+            if not self.queue[int(i)]:
+                self.queue[int(i)].extend(self._plan(int(i)))
+        return np.stack([self.queue[int(i)].popleft()[None] for i in env_idx])

@@ -7,11 +7,13 @@ the skill of the demo frame at the same progress, round(t (N-1) / (T-1)) with N 
 video's frames and T the task's mean training trajectory length (clamped at the last
 frame): the alignment training uses (`learner.aligned_frame`).
 
-As LeRobot's `select_action`, the policy sees every step (it returns one action per
-call): it keeps the last `n_obs_steps` observations per sub-env (the first repeated at
-the start) and, when its own queue is empty, samples a chunk and queues `n_action_steps`
-of it. DDIM starts from noise drawn from the sub-env's own generator (seeded by the
-episode), so a sub-env's actions never depend on the others.
+Each decision samples a chunk and answers its `n_action_steps` executed actions, which the
+executor's queue executes (LeRobot's `select_action` queues them itself and is called every
+step). The policy conditions on the last `n_obs_steps` observations per sub-env (the first
+repeated at the start): its `history`, so the executor hands it the steps before each
+decision (`observe`) and they are what a policy asked every step would hold. DDIM starts
+from noise drawn from the sub-env's own generator (seeded by the episode), so a sub-env's
+actions never depend on the others.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class UniSkillPolicy(TrainedPolicy):
         self.net.eval().requires_grad_(False)
         self.size = (a["image_size"], a["image_size"])
         self.tasks = list(self.ckpt["tasks"])
+        self.history = int(self.net.config.n_obs_steps)
         self.mismatch: list[str] = []
 
     def setup(self, spec: EnvSpec) -> None:
@@ -63,7 +66,7 @@ class UniSkillPolicy(TrainedPolicy):
         self.net.to(self.device)
         n = spec.num_envs
         self.skills, self.step = [None] * n, np.zeros(n, np.int64)
-        self.history, self.queue, self.noise = [None] * n, [None] * n, [None] * n
+        self.frames, self.noise = [None] * n, [None] * n
         self.mean_steps = float(self.net.mean_steps[self.tasks.index(spec.task)] if spec.task else self.net.mean_steps.mean())
 
     @torch.no_grad()
@@ -85,41 +88,36 @@ class UniSkillPolicy(TrainedPolicy):
         for ep, i in zip(episodes, env_idx, strict=True):
             i = int(i)
             self.skills[i], self.step[i] = self.demo_skills(ep.demo), 0
-            self.history[i] = deque(maxlen=self.net.config.n_obs_steps)
-            self.queue[i] = deque()
+            self.frames[i] = deque(maxlen=self.history)
             self.noise[i] = torch.Generator().manual_seed(int(ep.seed))
 
     def observe(self, obs: dict, env_idx) -> None:
+        """Add the observation to each sub-env's history (the first of an episode fills it)."""
         images = {c: resize_images(np.asarray(obs["images"][c]), self.size) for c in self.cameras}
         for b, i in enumerate(env_idx):
             frame = dict(proprio=np.asarray(obs["proprio"][b], np.float32), **{c: images[c][b] for c in self.cameras})
-            hist = self.history[int(i)]
+            hist = self.frames[int(i)]
             while len(hist) < hist.maxlen - 1:
                 hist.append(frame)
             hist.append(frame)
 
     @torch.no_grad()
-    def plan(self, envs: list[int]) -> None:
-        """Sample a chunk for each sub-env of `envs` and queue its executed actions."""
-        hist = [list(self.history[i]) for i in envs]
+    def plan(self, envs: list[int]) -> np.ndarray:
+        """The executed actions (len(envs), n_action_steps, 8) of a chunk sampled for each sub-env of `envs`."""
+        hist = [list(self.frames[i]) for i in envs]
         images = {c: torch.from_numpy(np.stack([[h[c] for h in hs] for hs in hist])).to(self.device) for c in self.cameras}
         state = torch.from_numpy(np.stack([[h["proprio"] for h in hs] for hs in hist])).to(self.device)
         skill = torch.stack([self.skills[i][int(aligned_frame(self.step[i], len(self.skills[i]), self.mean_steps))]
                              for i in envs])
         shape = (self.net.config.horizon, 8)
         noise = torch.stack([torch.randn(shape, generator=self.noise[i]) for i in envs]).to(self.device)
-        actions = self.net.sample_actions(self.net.policy_inputs(images, state, skill), noise).cpu().numpy()
-        for i, chunk in zip(envs, actions, strict=True):
-            self.queue[i].extend(chunk.astype(np.float32))
+        return self.net.sample_actions(self.net.policy_inputs(images, state, skill), noise).cpu().numpy()
 
     def act(self, obs: dict, env_idx) -> np.ndarray:
         self.observe(obs, env_idx)
-        dry = [int(i) for i in env_idx if not self.queue[int(i)]]
-        if dry:
-            self.plan(dry)
-        out = np.stack([self.queue[int(i)].popleft() for i in env_idx])
-        self.step[np.asarray(env_idx, dtype=np.int64)] += 1
-        return out[:, None]
+        chunks = self.plan([int(i) for i in env_idx]).astype(np.float32)
+        self.step[np.asarray(env_idx, dtype=np.int64)] += chunks.shape[1]  # the robot step of the next decision
+        return chunks
 
     def provenance(self) -> dict:
         return checkpoint_provenance(self.ckpt, self.mismatch)

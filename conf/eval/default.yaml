@@ -9,3 +9,4 @@ executor: serial       # serial (the reference) | workers (eval.workers processe
 workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record
 retry_errors: false    # true: the run's policy_error / env_error rollouts run again (their records kept in run<K>.jsonl.<time>.errors)
 save_videos: 0         # the first K rollouts of each run as MP4 (cameras beside the demo) + the cell's contact sheet: <cell>/videos/
+camera_render: on_demand  # on_demand: a camera is rendered when the policy, a filmed rollout or the recorder reads it | every_step (ManiSkill's way); never changes a record

@@ -92,8 +92,11 @@ def render_jobs(cfg: DictConfig, todo: int) -> int:
 
 def check(cfg: DictConfig) -> None:
     """Refuse, before anything runs, a job its executor cannot run (the error says what to use)."""
+    from roboreel.protocol.worker import camera_render
+
     name = cfg.eval.executor
     EXECUTORS.get(name)
+    camera_render(cfg)
     if name == "workers":
         resolve_workers(cfg.eval.workers, 1)
     if name == "gpu":

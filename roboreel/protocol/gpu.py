@@ -13,6 +13,8 @@ sub-scene has fewer), and keeps it while the clutter stays the same; a stand-in'
 `PARKED_STATE` in the stacked restore and is left out of that sub-env's final-state digest.
 
 Keypoints come from ManiSkill's batched poses (`roboreel.demos.synth.keypoints_batch`).
+Cameras (`eval.camera_render=on_demand`): all sub-scenes are rendered in one call, at the
+steps where the policy is asked for some sub-env or a filmed rollout needs its frame.
 
 Checked on the CPU (tests/test_gpu_parts.py): this class itself on ManiSkill's CPU
 simulation with one sub-env (`sim_backend="physx_cpu"`: the serial executor's records, clean
@@ -182,8 +184,8 @@ class GPUEnvs:
         if "proprio" in wants:
             out["proprio"] = self._proprio(idx, prev_actions)
         if "images" in wants and self.cameras:
-            out["images"] = {cam: self._obs["sensor_data"][f"{cam}_camera"]["rgb"][idx].cpu().numpy()
-                             for cam in self.cameras}
+            sensors = self.sensors()
+            out["images"] = {cam: sensors[f"{cam}_camera"]["rgb"][idx].cpu().numpy() for cam in self.cameras}
         if "object_poses" in wants:
             poses = [object_poses(self.u, int(i)) for i in env_idx]
             out["object_poses"] = {k: np.stack([p[k] for p in poses]) for k in poses[0]}
@@ -198,10 +200,20 @@ class GPUEnvs:
         camera is rendered once for every sub-scene and indexed."""
         idx = torch.as_tensor(list(env_idx), device=self.u.device)
         if self.cameras:
-            return {cam: self._obs["sensor_data"][f"{cam}_camera"]["rgb"][idx].cpu().numpy() for cam in self.cameras}
+            sensors = self.sensors()
+            return {cam: sensors[f"{cam}_camera"]["rgb"][idx].cpu().numpy() for cam in self.cameras}
         from roboreel.protocol.videos import RENDER_VIEW
 
         return {RENDER_VIEW: self.u.render_rgb_array()[idx].cpu().numpy()}
+
+    def sensors(self) -> dict:
+        """Every sub-scene's sensor data at the current state: rendered in one call at the first read
+        since the last step or restore, so only at steps where some sub-env's queue ran dry (or a
+        filmed rollout needs its frame)."""
+        data = self._obs.get("sensor_data")
+        if data is None:
+            data = self._obs["sensor_data"] = self.u.capture_sensors()
+        return data
 
     def _proprio(self, idx: torch.Tensor, prev_actions: np.ndarray) -> np.ndarray:
         agent = self.u.agent

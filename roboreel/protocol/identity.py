@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 # (tested); the GPU simulation does, so `eval.executor=gpu` stays in (see `config_hash`).
 HASH_EXCLUDED = (
     "eval.run", "eval.rollouts", "eval.progress_bar", "eval.executor", "eval.workers", "eval.save_videos",
-    "eval.retry_errors",
+    "eval.retry_errors", "eval.camera_render",
     "results_dir", "data.root", "demos.root", "bank.data_dir", "overwrite", "logger", "vlm",
     "benchmark_tasks", "policy.checkpoint", "policy.pretrained", "policy.model.checkpoint",
     "policy.model.pretrained", "checkpoints_dir", "policy.reuses",

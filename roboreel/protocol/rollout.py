@@ -4,7 +4,9 @@ One loop serves every executor (one CPU env, a worker's env, the GPU's sub-envs)
 the action-chunk queues: each step it asks the policy, once for the batch, only for the
 sub-envs whose queue ran dry, executes one action per sub-env still in an episode, and
 finishes sub-envs independently (a finished sub-env is masked: on the CPU it is not
-stepped, on the GPU it holds its last action). A policy or env exception, or a malformed
+stepped, on the GPU it holds its last action). A policy reading an observation history
+(`Policy.history` = h) is also handed the observations of the h - 1 steps before each of its
+decisions (`Policy.observe`), and no others. A policy or env exception, or a malformed
 chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`;
 `NotAttempted` (no VLM endpoint, say) ends the job instead: it is no rollout's result.
 
@@ -144,6 +146,7 @@ class RolloutLoop:
         self.stop_on_success, self.refill, self.recorder = stop_on_success, refill, recorder
         self.wants = tuple(policy.observations)
         self._proprio = "proprio" in self.wants  # the previous action is kept only for a policy reading it
+        self.history = int(getattr(policy, "history", 1))  # > 1: also observed the steps before a decision
         self._index: dict[tuple, np.ndarray] = {}
 
     def run(self, specs: Iterable[RolloutSpec]) -> Iterator[tuple[RolloutSpec, Outcome]]:
@@ -179,6 +182,8 @@ class RolloutLoop:
                     if self.recorder is not None and not isinstance(res, BaseException):
                         self.recorder.capture([0])
                     self._stepped(slots, 0, action, res)
+                    if 0 < slot.left < self.history and slots[0] is slot:
+                        self._look(slots, [0])
             if done:
                 yield from done
                 done.clear()
@@ -217,12 +222,9 @@ class RolloutLoop:
             need = [i for i, s in enumerate(slots) if s is not None and not s.left]
             if not need:
                 return
-        prev = np.stack([slots[i].prev for i in need]) if self._proprio else None
         t0 = time.perf_counter()
-        try:
-            obs = self.envs.observe(need, self.wants, prev) if self.wants else {}  # a blind policy: nothing to read
-        except Exception as exc:  # noqa: BLE001
-            self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in need)
+        obs = self._observe(slots, need)
+        if obs is None:
             return
         try:
             chunks = split_chunks(self.policy.act(obs, self._env_idx(need)), len(need))
@@ -250,6 +252,29 @@ class RolloutLoop:
                 # and may write its next answer over them: they are executed from a copy then.
                 slot.rows, slot.left = iter(chunk.copy() if len(slots) > 1 else chunk), len(chunk)
 
+    def _observe(self, slots, idx: list[int]) -> dict | None:
+        """What the policy reads of sub-envs `idx` now, or None when reading it failed (an env_error each)."""
+        if not self.wants:
+            return {}  # a blind policy: nothing to read
+        prev = np.stack([slots[i].prev for i in idx]) if self._proprio else None
+        try:
+            return self.envs.observe(idx, self.wants, prev)
+        except Exception as exc:  # noqa: BLE001
+            self._done.extend(self._end(slots, i, "env_error", error_text(exc)) for i in idx)
+            return None
+
+    def _look(self, slots, idx: list[int]) -> None:
+        """Hand a policy reading a history the observation of sub-envs `idx` between two decisions."""
+        obs = self._observe(slots, idx)
+        if obs is None:
+            return
+        try:
+            self.policy.observe(obs, self._env_idx(idx))
+        except NotAttempted:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            self._done.extend(self._end(slots, i, "policy_error", error_text(exc)) for i in idx)
+
     def _env_idx(self, idx: list[int]) -> np.ndarray:
         """`idx` as the policy's `env_idx` array: made once a subset, read-only (shared between calls)."""
         key = tuple(idx)
@@ -270,6 +295,10 @@ class RolloutLoop:
             self.recorder.capture([i for i in step if not isinstance(results[i], BaseException)])
         for i, action in step.items():
             self._stepped(slots, i, action, results[i])
+        if self.history > 1:
+            look = [i for i in step if slots[i] is not None and 0 < slots[i].left < self.history]
+            if look:
+                self._look(slots, look)
 
     def _stepped(self, slots, i: int, action: np.ndarray, res) -> None:
         """Book sub-env i's step with `action`: res is (success, terminated, truncated) or what it raised."""

@@ -4,7 +4,9 @@
 steps only the sub-envs still in an episode. `GPUEnvs` (in `roboreel.protocol.gpu`) is
 one ManiSkill env with `num_envs = B` on the GPU simulation. Both give the rollout loop
 the same five calls: `restore`, `observe`, `step`, `final_state_sha256`, `progress`.
-Observations are assembled only as the policy declares them (`Policy.observations`).
+Observations are assembled only as the policy declares them (`Policy.observations`), and
+with `sensors_on_demand` envs (`eval.camera_render=on_demand`) a sub-env's cameras are
+rendered only when `observe` or `views` reads them at a state, once: a step leaves them out.
 """
 
 from __future__ import annotations
@@ -121,8 +123,9 @@ class CPUEnvs:
             out["proprio"] = np.stack([proprio_state(self.envs[i].unwrapped.agent, prev_actions[b])
                                        for b, i in enumerate(env_idx)])
         if "images" in wants and self.cameras:
-            out["images"] = {cam: np.stack([self._obs[i]["sensor_data"][f"{cam}_camera"]["rgb"][0].numpy()
-                                            for i in env_idx]) for cam in self.cameras}
+            sensors = [self.sensors(i) for i in env_idx]
+            out["images"] = {cam: np.stack([s[f"{cam}_camera"]["rgb"][0].numpy() for s in sensors])
+                             for cam in self.cameras}
         if "keypoints" in wants:
             from roboreel.demos.synth import keypoints_now
 
@@ -136,11 +139,20 @@ class CPUEnvs:
         """What a rollout video films in sub-envs `env_idx`, view -> (B, H, W, 3) uint8: the policy's
         cameras as last observed, or, for a policy that reads none, the env's render camera (front pose)."""
         if self.cameras:
-            return {cam: np.stack([self._obs[i]["sensor_data"][f"{cam}_camera"]["rgb"][0].numpy() for i in env_idx])
-                    for cam in self.cameras}
+            sensors = [self.sensors(i) for i in env_idx]
+            return {cam: np.stack([s[f"{cam}_camera"]["rgb"][0].numpy() for s in sensors]) for cam in self.cameras}
         from roboreel.protocol.videos import RENDER_VIEW
 
         return {RENDER_VIEW: np.stack([self.envs[i].unwrapped.render_rgb_array()[0].cpu().numpy() for i in env_idx])}
+
+    def sensors(self, i: int) -> dict:
+        """Sub-env i's sensor data at its current state, rendered at the first read since its last step
+        or restore (kept in that observation, which the next step replaces)."""
+        obs = self._obs[i]
+        data = obs.get("sensor_data")
+        if data is None:
+            data = obs["sensor_data"] = self.envs[i].unwrapped.capture_sensors()
+        return data
 
     def step(self, actions: dict[int, np.ndarray]) -> dict:
         """Step sub-env i with actions[i], for each i given; {i: (success, terminated, truncated)}, or

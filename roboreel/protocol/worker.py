@@ -92,9 +92,22 @@ def build_env(cfg: DictConfig, cameras, **overrides):
 
         env_kwargs["human_render_camera_configs"] = render_camera_size(cfg.env.camera_width, cfg.env.camera_height)
     overrides.setdefault("render", bool(cameras) or filmed)
+    overrides.setdefault("sensors_on_demand", camera_render(cfg) == "on_demand")
     return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
                  max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
                  env_kwargs=env_kwargs, assets=assets, **overrides)
+
+
+CAMERA_RENDERS = ("on_demand", "every_step")
+
+
+def camera_render(cfg: DictConfig) -> str:
+    """`eval.camera_render`: `on_demand` (the cameras are rendered when the policy, a filmed rollout or
+    the recorder reads them) or `every_step` (ManiSkill's way: the reference the first is tested against)."""
+    value = str(OmegaConf.select(cfg, "eval.camera_render", default="on_demand"))
+    if value not in CAMERA_RENDERS:
+        raise ValueError(f"eval.camera_render={value!r}: expected one of {', '.join(CAMERA_RENDERS)}")
+    return value
 
 
 def saved_videos(cfg: DictConfig) -> int:

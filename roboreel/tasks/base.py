@@ -74,6 +74,9 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         criterion: `paper` or `strict`: which reading `info["success"]` (and so the
             episode's end and its record) follows; both are reported every step.
         arm_rest_speed: strict: no success while an arm joint turns faster (rad/s).
+        sensors_on_demand: leave the cameras out of each step's and reset's observation; they are
+            rendered when read (`capture_sensors`). Off while ManiSkill builds the env (its
+            observation space is read from a full observation).
     """
 
     SUPPORTED_ROBOTS = ["roboreel_panda", "roboreel_panda_lowpoly"]
@@ -87,7 +90,7 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
                  camera_width=224, camera_height=224, camera_overrides=None, distract=False,
                  distractor_names=None, robot_init_qpos_noise=0.02, assets=None,
                  distractor_clearance=0.25, criterion="paper", arm_rest_speed=criteria.ARM_REST_SPEED,
-                 **kwargs):
+                 sensors_on_demand=False, **kwargs):
         self.criterion = criteria.check_criterion(criterion)
         self.arm_rest_speed = float(arm_rest_speed)
         self.start_poses: dict | None = None
@@ -102,9 +105,9 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         # (`distractor_scenes`), and a partial reset cannot rebuild.
         kwargs.setdefault("reconfiguration_freq", 1 if distract and kwargs.get("num_envs", 1) == 1 else 0)
         kwargs.setdefault("sim_backend", "physx_cpu")
-        self._constructed = False
+        self._constructed, self.sensors_on_demand = False, False
         super().__init__(*args, robot_uids=robot_uids, **kwargs)
-        self._constructed = True
+        self._constructed, self.sensors_on_demand = True, bool(sensors_on_demand)
 
     def reset(self, seed=None, options=None):
         if self._constructed:
@@ -225,6 +228,19 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         return info
 
     # ------------------------------------------------------------------ ManiSkill plumbing
+    def _get_obs_with_sensor_data(self, info: dict, apply_texture_transforms: bool = True) -> dict:
+        # A policy answering N-step chunks reads the cameras once per N steps: rendering them at
+        # every step (ManiSkill's get_obs) is most of a camera step's cost, so they wait to be read.
+        # Nothing here reads the rest of the observation (proprio comes from the agent itself).
+        if self.sensors_on_demand:
+            return {}
+        return super()._get_obs_with_sensor_data(info, apply_texture_transforms)
+
+    def capture_sensors(self) -> dict:
+        """Render and read every sensor at the current state: ``{"<cam>_camera": {"rgb": ...}}``,
+        what the eager observation of this state holds (`update_render` reads the physics poses)."""
+        return self._get_obs_sensor_data()
+
     def _get_obs_extra(self, info: dict):
         return dict(tcp_pose=self.agent.tcp.pose.raw_pose)
 

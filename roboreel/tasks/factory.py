@@ -49,7 +49,8 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
              camera_height: int = 224, distract: bool = False, robot_visuals: str = "auto",
              max_episode_steps: int | None = None, env_kwargs: dict | None = None,
              assets: dict | None = None, obs_mode: str | None = None, num_envs: int = 1,
-             sim_backend: str = "physx_cpu", criterion: str = "paper", render: bool | None = None) -> gym.Env:
+             sim_backend: str = "physx_cpu", criterion: str = "paper", render: bool | None = None,
+             sensors_on_demand: bool = False) -> gym.Env:
     """Create the ManiSkill env of a RoboReel task.
 
     Args:
@@ -69,6 +70,8 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
             skips every visual (the floor's mesh, the robot's render bodies): an exact restore
             of pick_cube took 15.9 -> 8.6 ms, with the same physics to the bit (tested). A
             policy reading no camera is filmed (`env.render()`) only with `render=True`.
+        sensors_on_demand: the cameras are rendered when read (`RoboReelEnv.capture_sensors`), not
+            at every step and reset: what the rollout loop's envs do (`eval.camera_render`).
     """
     cls = TASKS.get(task)
     kwargs = dict(env_kwargs or {})
@@ -91,5 +94,6 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         num_envs=num_envs,
         sim_backend=sim_backend,
         criterion=criterion,
+        sensors_on_demand=sensors_on_demand,
         **kwargs,
     )

@@ -30,7 +30,8 @@ def test_training_set_pairs_each_step_with_a_video_of_its_task(tiny_vid2robot):
     assert batch["prompt"].shape == (2, 3, 32, 32, 3) and set(batch["prompt_index"]) <= {0, 1}
     assert batch["actions"].shape == (6, 4, 8) and batch["proprio"].shape == (6, 36)
     assert data.signature == dict(robot_uids="roboreel_panda_lowpoly", camera_size=[64, 64],
-                                  cameras=["front", "hand"], control_freq=30, control_mode="pd_joint_pos")
+                                  cameras=["front", "hand"], control_freq=30, control_mode="pd_joint_pos",
+                                  demo_size=[64, 64], demo_cameras=["front"])
     # The actions are what was recorded: chunk k of step t is action t + k (the last repeated).
     ep = data.data[0].episodes[0]
     assert np.all(ep.actions >= data.stats["action_min"]) and np.all(ep.actions <= data.stats["action_max"])

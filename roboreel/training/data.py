@@ -158,6 +158,17 @@ def visual_signature(meta: dict) -> dict:
                 cameras=list(meta["cameras"]), control_freq=int(meta["fps"]), control_mode=CONTROL_MODE)
 
 
+def demo_signature(demos) -> dict:
+    """The frame size [w, h] and cameras of the human videos a policy was prompted with in training
+    (one size per dataset root): what the stand-ins of its evaluation are rendered at
+    (`roboreel.protocol.visuals`). Empty without videos."""
+    first = next(iter(demos), None)
+    if first is None:
+        return {}
+    height, width = first.size
+    return dict(demo_size=[width, height], demo_cameras=list(first.cameras))
+
+
 MAX_CHUNK = 8  # the longest action chunk the relative-action range is measured for
 
 
@@ -248,7 +259,8 @@ def load_task(task: str, selection, cameras, size, prompt_camera: str, max_episo
     from roboreel.protocol.training import open_training_demos
 
     demos = {d.demo_id: d for d in open_training_demos(selection, task, cameras=(prompt_camera,))}
-    return TaskData(task, episodes, prompts, visual_signature(meta), fingerprint, depth, demos)
+    signature = {**visual_signature(meta), **demo_signature(demos.values())}
+    return TaskData(task, episodes, prompts, signature, fingerprint, depth, demos)
 
 
 def load_prompts(task: str, selection, camera: str, size) -> dict[int, np.ndarray]:

@@ -22,8 +22,8 @@ overwrite: false            # true: move a run file made with another config asi
 
 env:
   _target_: roboreel.tasks.make_env
-  camera_width: 224
-  camera_height: 224
+  camera_width: null        # null: the size of the robot data the policy's checkpoint was trained on,
+  camera_height: null       # else 224 (roboreel.protocol.visuals); a size named that differs is refused
   robot_visuals: auto       # auto: low-poly visuals on a CPU (fast rendering), full meshes with CUDA
 
 bank:
@@ -40,7 +40,9 @@ demos:
   root: ${data.root}/human
   generate_missing: ${data.generate_missing}
   cameras: [front]
-  synth: {width: 128, height: 128, cameras: [egocentric, front, left, right], depth: true}
+  # Stand-ins for missing demos; null: the size and cameras of the human videos the policy's
+  # checkpoint was trained on, else 128x128 from every rig camera (roboreel.protocol.visuals).
+  synth: {width: null, height: null, cameras: null, depth: true}
 
 hydra:
   job:

@@ -79,8 +79,8 @@ class EvalConfig:
 @dataclass
 class EnvConfig:
     _target_: str = "roboreel.tasks.make_env"
-    camera_width: int = 224
-    camera_height: int = 224
+    camera_width: int | None = None   # null: the policy checkpoint's (roboreel.protocol.visuals), else 224
+    camera_height: int | None = None
     robot_visuals: str = "auto"
 
 
@@ -97,7 +97,7 @@ class DemosConfig:
     root: str = "${data.root}/human"
     generate_missing: bool = "${data.generate_missing}"  # type: ignore[assignment]
     cameras: list[str] = field(default_factory=lambda: ["front"])
-    synth: dict[str, Any] = field(default_factory=dict)
+    synth: dict[str, Any] = field(default_factory=dict)  # stand-ins: width / height / cameras null: the checkpoint's
 
 
 @dataclass

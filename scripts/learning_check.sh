@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The learning check (issue 12): does a small Vid2Robot trained here beat random on pick_cube ND
 # under the strict criterion, and does it need its cameras? Everything it writes lands in
-# results/learning_check/. Its data lives in its own root, recorded at the preset's 64x64 (data,
-# training, evaluation cameras and demos alike); making it is step `data` (~6 min here, not
-# counted in the hour of training).
+# results/learning_check/. Its data lives in its own root, recorded at the preset's 64x64 (robot
+# data and videos); the evaluation takes that size from the checkpoint (its cameras and any
+# stand-in demo). Making the data is step `data` (~6 min here, not counted in the hour of training).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -13,7 +13,6 @@ STEP=${1:-all}
 keep_curves() {  # a training's curves and log beside the records of the step that trained it
   mkdir -p "$2" && cp "$1/metrics.jsonl" "$1/loss.png" "$2/"
 }
-AT64=(data.root=$DATA env.camera_width=64 env.camera_height=64 demos.synth.width=64 demos.synth.height=64 'demos.synth.cameras=[front]')
 
 if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories, 80 train + 20 eval stand-in videos
   $PY -m roboreel.collect task=pick_cube n=100 width=64 height=64 cameras=front,hand out=$DATA/robot/pick_cube/ND
@@ -26,7 +25,7 @@ if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 traje
 fi
 if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, strict: the policy, blank cameras, random
   $PY run.py -m suite=ND task=pick_cube policy=vid2robot_cpu,vid2robot_cpu_blind,random task.criterion=strict \
-    eval.executor=workers eval.workers=2 results_dir=$OUT eval.progress_bar=false "${AT64[@]}"
+    eval.executor=workers eval.workers=2 results_dir=$OUT eval.progress_bar=false data.root=$DATA
 fi
 if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories overfit, redone from their own starts
   $PY -m roboreel.training.startbank "$DATA/robot/pick_cube/ND" $OUT/train_starts_bank n=10
@@ -38,6 +37,6 @@ if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories 
   for decoding in argmax expectation; do  # the preset decodes by expectation; argmax is the paper's
     $PY run.py suite=ND task=pick_cube policy=vid2robot_cpu task.criterion=strict policy.model.decoding=$decoding \
       policy.checkpoint=checkpoints/vid2robot_cpu_overfit10_6k/ND/last.pt bank.data_dir=$OUT/train_starts_bank \
-      eval.rollouts=10 results_dir=${OVERFIT}_$decoding eval.progress_bar=false "${AT64[@]}"
+      eval.rollouts=10 results_dir=${OVERFIT}_$decoding eval.progress_bar=false data.root=$DATA
   done
 fi

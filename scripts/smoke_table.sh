@@ -6,8 +6,9 @@
 # It checks plumbing over every task (data, training, checkpoints, batched evaluation,
 # records, tables), not skill: tiny presets trained for 200 steps do not solve tasks.
 # Its own data root, so the learning check's depth-less pick_cube data is left alone, and 64x64
-# cameras throughout (data, training, evaluation, the eval demos), so 3 x 2 rollouts of every
-# task and both policies fit in well under an hour on two cores.
+# cameras throughout (data and training; the evaluation and its stand-in demos take the size
+# from the checkpoints), so 3 x 2 rollouts of every task and both policies fit in well under an
+# hour on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -30,7 +31,5 @@ if [[ $STEP == all || $STEP == train ]]; then
 fi
 if [[ $STEP == all || $STEP == eval ]]; then
   $PY run.py -m suite=ND policy=vid2robot_tiny,uniskill_tiny eval.rollouts=2 data.root=$DATA \
-    checkpoints_dir=$DATA/checkpoints env.camera_width=64 env.camera_height=64 'demos.synth.cameras=[front]' \
-    demos.synth.width=64 demos.synth.height=64 eval.executor=workers eval.workers=2 results_dir=$OUT \
-    eval.progress_bar=false
+    checkpoints_dir=$DATA/checkpoints eval.executor=workers eval.workers=2 results_dir=$OUT eval.progress_bar=false
 fi

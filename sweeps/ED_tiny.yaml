@@ -13,6 +13,7 @@ eval:
 results_dir: results/tiny
 # Its own data and checkpoints (scripts/tiny_table.sh fills them), and 64x64 cameras throughout
 # (data, training, evaluation, the demos), so a row of every task fits in minutes on two cores.
+# Named here, not left to the checkpoints: the rows without one (SeeDo, the references) need it too.
 data:
   root: ~/.cache/roboreel/tiny
 checkpoints_dir: checkpoints/tiny

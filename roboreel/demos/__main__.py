@@ -100,6 +100,7 @@ SYNTH_KEYS = {
 def parse_synth_overrides(items: list[str]) -> dict:
     """``key=value`` overrides of `synth` -> the arguments of `synthesize` (ValueError if bad)."""
     from roboreel.demos.layout import check_cameras, check_condition
+    from roboreel.demos.synth import STAND_IN_SIZE
 
     o: dict[str, str] = {}
     for item in items:
@@ -120,8 +121,8 @@ def parse_synth_overrides(items: list[str]) -> dict:
         task=o["task"],
         condition=check_condition(o["condition"]),
         ids=parse_ids(o["ids"]) if "ids" in o else split_ids(o.get("split", "eval")),
-        width=int(o.get("width", 128)),
-        height=int(o.get("height", 128)),
+        width=int(o.get("width", STAND_IN_SIZE[0])),
+        height=int(o.get("height", STAND_IN_SIZE[1])),
         cameras=check_cameras(o.get("cameras", ",".join(CAMERAS)).split(",")),
         depth=parse_bool(o.get("depth", "true")),
         keypoints=parse_bool(o["keypoints"]) if "keypoints" in o else None,

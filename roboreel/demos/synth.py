@@ -40,6 +40,9 @@ from roboreel.demos.layout import (
 
 SYNTH_VERSION = "0.1.0"
 OBS_MODE = "rgb+depth+segmentation"
+# (width, height) of a stand-in demo where nothing names one: neither the command nor the
+# checkpoint of the policy shown it (roboreel.protocol.visuals). Small: rendered on a CPU.
+STAND_IN_SIZE = (128, 128)
 HOLD_FRAMES = 10  # a third of a second of stillness after success closes every demo
 RETRY_SEED_STRIDE = 1000  # try k of demo i uses seed DEMO_SEED_START + i + 1000 k
 MANISKILL_FIRST_SEED = 2022  # the seed of the reset a ManiSkill env does when it is made (BaseEnv.__init__)
@@ -82,8 +85,8 @@ def synthesize(
     condition: str,
     ids: Iterable[int],
     *,
-    width: int = 128,
-    height: int = 128,
+    width: int = STAND_IN_SIZE[0],
+    height: int = STAND_IN_SIZE[1],
     cameras: Sequence[str] = CAMERAS,
     depth: bool = True,
     keypoints: bool | None = None,

@@ -27,7 +27,7 @@ def visual_differences(signature: dict, spec: EnvSpec) -> list[str]:
                    "(env.robot_visuals=auto picks the low-poly robot without CUDA, the full meshes with it)")
     if list(signature["camera_size"]) != list(spec.image_size):
         out.append(f"camera size: trained at {signature['camera_size']}, evaluated at {list(spec.image_size)} "
-                   "(set env.camera_width / env.camera_height)")
+                   "(leave env.camera_width / env.camera_height unset: a run evaluates at the checkpoint's)")
     missing = [c for c in spec.cameras if c not in signature["cameras"]]
     if missing:
         out.append(f"cameras {missing} were not in the training data ({signature['cameras']})")

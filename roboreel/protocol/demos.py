@@ -27,13 +27,15 @@ class EvalDemos:
         task, condition: which demos.
         cameras: cameras every demo must have.
         generate_missing: render stand-ins for missing demos instead of failing.
-        synth: options for the stand-in generator (resolution, cameras).
+        synth: options for the stand-in generator (resolution, cameras); a null one takes the
+            generator's default (a run settles them first: `roboreel.protocol.visuals`).
     """
 
     def __init__(self, root: Path, task: str, condition: str, cameras: Sequence[str] = ("front",),
                  generate_missing: bool = True, synth: dict | None = None):
         self.root, self.task, self.condition = root, task, condition
-        self.cameras, self.generate_missing, self.synth = list(cameras), generate_missing, dict(synth or {})
+        self.cameras, self.generate_missing = list(cameras), generate_missing
+        self.synth = {k: v for k, v in dict(synth or {}).items() if v is not None}
 
     def prepare(self, ids: Sequence[int], jobs: int = 1) -> None:
         """Make sure demos `ids` exist (generating stand-ins if allowed, in `jobs` processes), or

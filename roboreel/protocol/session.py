@@ -29,6 +29,7 @@ from roboreel.protocol.identity import (
 )
 from roboreel.protocol.records import RecordLog, RolloutRecord, record_template
 from roboreel.protocol.videos import Clip, RunVideos, demo_strip
+from roboreel.protocol.visuals import resolve_visuals
 from roboreel.protocol.worker import build, saved_videos
 
 log = logging.getLogger("roboreel")
@@ -56,6 +57,9 @@ class RunSession:
                 f"policy {cfg.policy.name} trains on nothing, so its {cfg.suite.name} cell is its {reused} cell (the "
                 f"same scenes and videos): not run again. python run.py suite={reused} policy={cfg.policy.name} "
                 f"task={self.task} runs it; the {cfg.suite.name} table reads those records (footnoted)")
+        # Before anything reads them: the hash, the records, the demos and the workers see the
+        # camera and demo sizes the policy's checkpoint implies, never null.
+        resolve_visuals(cfg)
         executors.check(cfg)  # a bad executor setting fails before anything is built
         self.bank = build(cfg.bank, task=self.task, distract=self.distract)
         e = cfg.eval

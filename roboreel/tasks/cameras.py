@@ -41,6 +41,9 @@ class CameraSpec:
 L515_FOVY_DEG = 43.0  # RealSense L515 colour sensor: 70 x 43 degrees
 D435_FOVY_DEG = 42.0  # RealSense D435 colour sensor: 69 x 42 degrees
 D405_FOVY_DEG = 58.0  # RealSense D405 (wrist): 87 x 58 degrees
+# (width, height) of the robot cameras where nothing names one: neither the config nor the
+# checkpoint of the policy evaluated (roboreel.protocol.visuals).
+DEFAULT_CAMERA_SIZE = (224, 224)
 
 DEFAULT_CAMERAS: dict[str, CameraSpec] = {
     "front": CameraSpec(eye=(0.4, 0.0, 0.6), fovy_deg=L515_FOVY_DEG),

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from roboreel.tasks.base import TASKS
+from roboreel.tasks.cameras import DEFAULT_CAMERA_SIZE
 from roboreel.tasks.robot import ROBOT_UIDS
 
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")
@@ -45,8 +46,8 @@ def resolve_robot_visuals(robot_visuals: str) -> str:
     return robot_visuals
 
 
-def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
-             camera_height: int = 224, distract: bool = False, robot_visuals: str = "auto",
+def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int | None = None,
+             camera_height: int | None = None, distract: bool = False, robot_visuals: str = "auto",
              max_episode_steps: int | None = None, env_kwargs: dict | None = None,
              assets: dict | None = None, obs_mode: str | None = None, num_envs: int = 1,
              sim_backend: str = "physx_cpu", criterion: str = "paper", render: bool | None = None,
@@ -56,7 +57,8 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
     Args:
         task: task id (see `roboreel.tasks.TASKS`).
         cameras: cameras to render; none means no rendering at all (obs_mode "none").
-        camera_width, camera_height: sensor resolution.
+        camera_width, camera_height: sensor resolution (None: `DEFAULT_CAMERA_SIZE`; a run
+            settles the config's null first, from the policy's checkpoint).
         distract: add distractors (and so use the distracted bank).
         robot_visuals: "auto", "lowpoly" or "original".
         max_episode_steps: horizon; defaults to the task's registered value.
@@ -74,6 +76,7 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
             at every step and reset: what the rollout loop's envs do (`eval.camera_render`).
     """
     cls = TASKS.get(task)
+    default_width, default_height = DEFAULT_CAMERA_SIZE
     kwargs = dict(env_kwargs or {})
     if assets:
         kwargs["assets"] = assets
@@ -86,8 +89,8 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int = 224,
         control_mode="pd_joint_pos",
         robot_uids=ROBOT_UIDS[resolve_robot_visuals(robot_visuals)],
         cameras=tuple(cameras),
-        camera_width=camera_width,
-        camera_height=camera_height,
+        camera_width=default_width if camera_width is None else camera_width,
+        camera_height=default_height if camera_height is None else camera_height,
         distract=distract,
         max_episode_steps=max_episode_steps or cls.MAX_EPISODE_STEPS,
         render_mode=None,

@@ -80,3 +80,21 @@ def load(path: str | Path, train_command: str = "") -> dict:
         raise CheckpointError(f"{path} is not a roboreel training checkpoint (no model / step)")
     ckpt["sha256"] = file_sha256(path)
     return ckpt
+
+
+def read_signature(path: str | Path) -> dict | None:
+    """The visual signature stored in the checkpoint at `path`, or None where none can be read.
+
+    The tensors are memory-mapped, not read: a run asks this before it builds anything (the
+    camera size its config leaves to the checkpoint), and a pi0.5 checkpoint is gigabytes. A
+    missing or unreadable file is None here: the policy's `load` names what is wrong with it.
+    """
+    path = Path(path).expanduser()
+    if not path.is_file():
+        return None
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
+    except Exception:  # noqa: BLE001  (a torn or foreign file: `load` says so when the policy is built)
+        return None
+    signature = ckpt.get("signature") if isinstance(ckpt, dict) else None
+    return dict(signature) if isinstance(signature, dict) else None

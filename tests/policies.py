@@ -264,7 +264,7 @@ class PixelChunkPolicy(SimplePolicy):
 class HistoryChunkPolicy(Policy):
     """Plans 4-step chunks from its last two observations (the front camera's mean and the joints), as
     UniSkill does. `inside=False`: it answers the chunk and reads the step before each decision through
-    `history` / `observe`; `inside=True`: it is asked every step and queues the chunk itself (LeRobot's
+    `history_steps` / `observe`; `inside=True`: it is asked every step and queues the chunk itself (LeRobot's
     `select_action`). Both must execute the same actions."""
 
     cameras = ("front",)
@@ -273,7 +273,7 @@ class HistoryChunkPolicy(Policy):
     def __init__(self, inside: bool = False, chunk: int = 4):
         from collections import deque
 
-        self.inside, self.chunk, self.history = bool(inside), int(chunk), 1 if inside else 2
+        self.inside, self.chunk, self.history_steps = bool(inside), int(chunk), 1 if inside else 2
         self._deque = deque
 
     def setup(self, spec):

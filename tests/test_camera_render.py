@@ -62,7 +62,7 @@ def test_cameras_are_rendered_at_decisions_only(compose, tmp_path, captures):
 
 def test_a_history_policy_reads_the_step_before_each_decision(compose, captures):
     """A policy planning from its last two observations answers 4-step chunks and reads the step before
-    each decision (`history=2`): it executes the actions it would asked every step, queueing the chunk
+    each decision (`history_steps=2`): it executes the actions it would if asked every step, queueing the chunk
     itself; the cameras render at 2 of every 4 steps."""
     from roboreel.policies.base import Episode
     from roboreel.protocol.cell import RolloutSpec

@@ -175,3 +175,28 @@ def test_an_unreachable_or_unloadable_gpu_physx_library_stops_the_job_naming_the
     with pytest.raises(GPUUnavailable, match=r"could not load its GPU PhysX library .*libPhysXGpu_64\.so.*libcuda\.so"):
         roboreel.run(compose("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "eval.executor=gpu",
                              "policy=zero", f"results_dir={tmp_path / 'results'}"))
+
+
+def test_the_gpu_envs_render_a_camera_policy_when_read_as_every_step_does(compose):
+    """`GPUEnvs` on one CPU sub-env with a policy acting on its pixels (4-step chunks): cameras rendered
+    when read (one call for every sub-scene) give the records, and the frames, of rendering every step."""
+    from roboreel.protocol.cell import RolloutSpec
+    from roboreel.protocol.gpu import GPUEnvs
+    from roboreel.protocol.worker import RolloutWorker
+
+    specs = [RolloutSpec(0, i, i, None) for i in range(2)]
+    runs = {}
+    for mode in ("every_step", "on_demand"):
+        cfg = compose("suite=PD", "suite.setting=clean", "eval.progress_bar=false", "policy=zero",
+                      "policy.model._target_=tests.policies.PixelChunkPolicy", "+policy.model.chunk=4",
+                      "task.max_episode_steps=12", "env.camera_width=32", "env.camera_height=32",
+                      f"eval.camera_render={mode}")
+        template = dict(task="pick_cube", suite="PD-clean", policy="zero", config_hash="test")
+        worker = RolloutWorker(cfg, template, envs=lambda c, cams: GPUEnvs(c, cams, num_envs=1, sim_backend="physx_cpu"))
+        try:
+            runs[mode] = [(r.action_sha256, r.final_state_sha256, r.steps, r.policy_info["frames_sha256"])
+                          for spec in specs for r in worker.run([spec], refill=False)]
+        finally:
+            worker.close()
+    assert runs["on_demand"] == runs["every_step"]
+    assert len({r[3] for r in runs["on_demand"]}) == 2

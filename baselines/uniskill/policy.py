@@ -10,7 +10,7 @@ frame): the alignment training uses (`learner.aligned_frame`).
 Each decision samples a chunk and answers its `n_action_steps` executed actions, which the
 executor's queue executes (LeRobot's `select_action` queues them itself and is called every
 step). The policy conditions on the last `n_obs_steps` observations per sub-env (the first
-repeated at the start): its `history`, so the executor hands it the steps before each
+repeated at the start): its `history_steps`, so the executor hands it the steps before each
 decision (`observe`) and they are what a policy asked every step would hold. DDIM starts
 from noise drawn from the sub-env's own generator (seeded by the episode), so a sub-env's
 actions never depend on the others.
@@ -53,7 +53,7 @@ class UniSkillPolicy(TrainedPolicy):
         self.net.eval().requires_grad_(False)
         self.size = (a["image_size"], a["image_size"])
         self.tasks = list(self.ckpt["tasks"])
-        self.history = int(self.net.config.n_obs_steps)
+        self.history_steps = int(self.net.config.n_obs_steps)
         self.mismatch: list[str] = []
 
     def setup(self, spec: EnvSpec) -> None:
@@ -88,7 +88,7 @@ class UniSkillPolicy(TrainedPolicy):
         for ep, i in zip(episodes, env_idx, strict=True):
             i = int(i)
             self.skills[i], self.step[i] = self.demo_skills(ep.demo), 0
-            self.frames[i] = deque(maxlen=self.history)
+            self.frames[i] = deque(maxlen=self.history_steps)
             self.noise[i] = torch.Generator().manual_seed(int(ep.seed))
 
     def observe(self, obs: dict, env_idx) -> None:

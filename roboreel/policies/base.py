@@ -15,7 +15,7 @@ a worker process, ManiSkill's GPU simulation with many sub-envs):
    is recorded as a `policy_error`.
 4. `episode_info(env_idx)` when episodes end: the policy's own notes for the records.
 
-A policy that conditions on an observation history (`history` = h > 1, LeRobot's
+A policy that conditions on an observation history (`history_steps` = h > 1, LeRobot's
 `n_obs_steps`) is also handed, by `observe(obs, env_idx)`, the observations of the h - 1
 steps before each decision, so its history is what a policy asked every step would hold,
 while the cameras are rendered only at those steps.
@@ -124,14 +124,14 @@ class Policy:
         observations: what it reads, from `OBSERVATIONS`; the env provides only these.
         privileged: whether `Episode.env` is handed over (reference policies only).
         uses_demo: whether the policy conditions on the demonstration video.
-        history: observations a decision reads (its own and the history - 1 before it, `observe`).
+        history_steps: observations a decision reads (its own and the history_steps - 1 before it, `observe`).
     """
 
     cameras: tuple[str, ...] = ()
     observations: tuple[str, ...] = ("proprio",)
     privileged: bool = False
     uses_demo: bool = False
-    history: int = 1
+    history_steps: int = 1
 
     watches = classmethod(_watches)
 
@@ -152,8 +152,8 @@ class Policy:
         raise NotImplementedError
 
     def observe(self, obs: dict, env_idx: np.ndarray) -> None:
-        """An observation of sub-envs `env_idx` between decisions, one of the `history` - 1 steps
-        before their next `act` (called only for a policy with `history` > 1)."""
+        """An observation of sub-envs `env_idx` between decisions, one of the `history_steps` - 1
+        steps before their next `act` (called only for a policy with `history_steps` > 1)."""
 
     def episode_info(self, env_idx: np.ndarray) -> list[dict]:
         """The policy's notes on the episodes ending in `env_idx` (JSON values), one dict each."""

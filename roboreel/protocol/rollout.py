@@ -5,7 +5,7 @@ the action-chunk queues: each step it asks the policy, once for the batch, only 
 sub-envs whose queue ran dry, executes one action per sub-env still in an episode, and
 finishes sub-envs independently (a finished sub-env is masked: on the CPU it is not
 stepped, on the GPU it holds its last action). A policy reading an observation history
-(`Policy.history` = h) is also handed the observations of the h - 1 steps before each of its
+(`Policy.history_steps` = h) is also handed the observations of the h - 1 steps before each of its
 decisions (`Policy.observe`), and no others. A policy or env exception, or a malformed
 chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`;
 `NotAttempted` (no VLM endpoint, say) ends the job instead: it is no rollout's result.
@@ -146,7 +146,7 @@ class RolloutLoop:
         self.stop_on_success, self.refill, self.recorder = stop_on_success, refill, recorder
         self.wants = tuple(policy.observations)
         self._proprio = "proprio" in self.wants  # the previous action is kept only for a policy reading it
-        self.history = int(getattr(policy, "history", 1))  # > 1: also observed the steps before a decision
+        self.history = int(getattr(policy, "history_steps", 1))  # > 1: also observed the steps before a decision
         self._index: dict[tuple, np.ndarray] = {}
 
     def run(self, specs: Iterable[RolloutSpec]) -> Iterator[tuple[RolloutSpec, Outcome]]:

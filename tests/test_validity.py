@@ -136,6 +136,25 @@ def test_a_learned_cell_not_above_its_own_shuffled_run_is_marked(tmp_path):
     assert {"p_vs_shuffled", "above_shuffled"} <= set(csv.columns)
 
 
+def test_the_marks_follow_a_failed_test_in_an_all_bool_column():
+    """Where every row was tested, pandas types the test columns bool and a row hands numpy's bool:
+    the LaTeX and the console cells must mark it as they mark Python's False (the \\P was in the
+    notes and on no cell)."""
+    from roboreel.results.latex import cell_latex
+    from roboreel.results.tables import STATUS_EVALUATED, cell_text
+
+    frame = pd.DataFrame({"status": [STATUS_EVALUATED] * 2, "mean": [50.0, 40.0], "sem": [2.0, 1.0],
+                          "complete": [True, True], "n_errors": [0, 0], "above_chance": [True, False],
+                          "above_shuffled": [False, True]})
+    assert frame["above_shuffled"].dtype == bool
+    first, second = frame.iloc[0], frame.iloc[1]
+    assert cell_latex(first) == r"${50.0 \pm 2.0}^{\P}$" and cell_latex(second) == r"${40.0 \pm 1.0}^{\S}$"
+    assert cell_text(first).endswith(" ¶") and cell_text(second).endswith(" §") and "¶" not in cell_text(second)
+    untested = frame.astype({"above_chance": object, "above_shuffled": object}).iloc[0].copy()
+    untested["above_chance"] = untested["above_shuffled"] = None
+    assert cell_latex(untested) == r"$50.0 \pm 2.0$"
+
+
 # ---------------------------------------------------------------- completeness and refusals
 def test_completeness_rules():
     rows = lambda runs: pd.DataFrame([{"run": r, "rollout": i, "success": True} for r, n in runs for i in range(n)])  # noqa: E731

@@ -26,6 +26,7 @@ from roboreel.results.tables import (
     STATUS_EVALUATED,
     STATUS_MISSING,
     STATUS_NA,
+    failed_test,
     family_rank,
     split_label,
 )
@@ -141,8 +142,8 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
     elif mark == "family":
         body = rf"\bm{{{body}}}"
     marks = ("" if row["complete"] else r"\dagger") + (r"\ddagger" if row["n_errors"] else "")
-    marks += r"\S" if row.get("above_chance") is False else ""
-    marks += r"\P" if row.get("above_shuffled") is False else ""
+    marks += r"\S" if failed_test(row, "above_chance") else ""
+    marks += r"\P" if failed_test(row, "above_shuffled") else ""
     return f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
 
 

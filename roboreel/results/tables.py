@@ -23,6 +23,7 @@ import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from roboreel.protocol.identity import LABEL_MODIFIERS
@@ -302,6 +303,14 @@ def _with_record_placement(meta, of_policy: pd.DataFrame):
     return meta
 
 
+def failed_test(row: pd.Series, column: str) -> bool:
+    """Whether the row's test in `column` (``above_chance``, ``above_shuffled``) ran and failed: False,
+    as Python's or numpy's bool (a column where every row was tested is bool-typed); None or NaN
+    is a test not made."""
+    value = row.get(column)
+    return isinstance(value, bool | np.bool_) and not value
+
+
 def cell_text(row: pd.Series) -> str:
     """A cell for the console: ``"98.3 ± 1.7"``, ``"N/A"`` or ``"--"``, with † and ‡ marks."""
     if row["status"] == STATUS_NA:
@@ -311,8 +320,8 @@ def cell_text(row: pd.Series) -> str:
     text = format_mean_sem(row["mean"], row["sem"])
     text += "" if row["complete"] else " †"
     text += " ‡" if row["n_errors"] else ""
-    text += " §" if row.get("above_chance") is False else ""
-    return text + (" ¶" if row.get("above_shuffled") is False else "")
+    text += " §" if failed_test(row, "above_chance") else ""
+    return text + (" ¶" if failed_test(row, "above_shuffled") else "")
 
 
 def _column_names(frame: pd.DataFrame) -> pd.Series:

@@ -24,8 +24,12 @@ if [[ $STEP == all || $STEP == train ]]; then   # 1. the cpu preset on 100 traje
   keep_curves checkpoints/vid2robot_cpu/ND $OUT/vid2robot_cpu
 fi
 if [[ $STEP == all || $STEP == eval ]]; then    # 2. 3 x 20 bank rollouts, strict: the policy, blank cameras, random
-  $PY run.py -m suite=ND task=pick_cube policy=vid2robot_cpu,vid2robot_cpu_blind,random task.criterion=strict \
+  $PY run.py -m suite=ND task=pick_cube policy=vid2robot_cpu,vid2robot_cpu_blind task.criterion=strict \
     eval.executor=workers eval.workers=2 results_dir=$OUT eval.progress_bar=false data.root=$DATA
+  # random has no checkpoint to take sizes from: named, they keep its committed records' config hash
+  $PY run.py -m suite=ND task=pick_cube policy=random task.criterion=strict eval.executor=workers eval.workers=2 \
+    results_dir=$OUT eval.progress_bar=false data.root=$DATA env.camera_width=64 env.camera_height=64 \
+    demos.synth.width=64 demos.synth.height=64 'demos.synth.cameras=[front]'
 fi
 if [[ $STEP == all || $STEP == overfit ]]; then # 3. no escape: 10 trajectories overfit, redone from their own starts
   $PY -m roboreel.training.startbank "$DATA/robot/pick_cube/ND" $OUT/train_starts_bank n=10

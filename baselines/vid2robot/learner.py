@@ -8,6 +8,12 @@ The loss is the mean of
   same-task pair in the batch a positive;
 * a video-text sigmoid loss between the prompt and an embedding of its task: a learned
   per-task table, the offline stand-in for the paper's SigLIP text tower.
+
+With `prompt_swap_weight` > 0 (not the paper's), a fifth term makes the actions depend on the
+prompt: each sample's action cross-entropy under a prompt of another task in the batch must
+exceed that under its own by `prompt_swap_margin` (a hinge). Trained on two tasks that start
+from the same scenes, the four losses alone gave a policy whose actions ignore the video: the
+scene and its own first motions tell the task on all but the first steps (issue 39).
 """
 
 from __future__ import annotations
@@ -90,6 +96,7 @@ class Vid2RobotLearner:
         aux_batch: samples of each batch the three auxiliary losses use (None: all).
         prompts_per_task: distinct prompt clips per task in a batch (None: one per sample).
         pretrained: a local torchvision ViT state dict to start the image encoder from.
+        prompt_swap_weight, prompt_swap_margin: the prompt-swap hinge (see the module docstring; 0: off).
     """
 
     prompt_camera = "front"
@@ -98,8 +105,9 @@ class Vid2RobotLearner:
     def __init__(self, net: dict, cameras=("front", "hand"), lr: float = 3e-4, warmup_steps: int = 2000,
                  min_lr: float = 1e-6, weight_decay: float = 0.05, augment_shift: int = 0,
                  aux_batch: int | None = None, prompts_per_task: int | None = None,
-                 pretrained: str | None = None):
+                 pretrained: str | None = None, prompt_swap_weight: float = 0.0, prompt_swap_margin: float = 0.5):
         self.net, self.cameras = dict(net), tuple(cameras)
+        self.swap_weight, self.swap_margin = float(prompt_swap_weight), float(prompt_swap_margin)
         self.image_size = (int(net["image_size"]), int(net["image_size"]))
         self.lr, self.warmup, self.min_lr, self.wd = lr, warmup_steps, min_lr, weight_decay
         self.shift, self.aux_batch, self.pretrained = augment_shift, aux_batch, pretrained
@@ -117,9 +125,12 @@ class Vid2RobotLearner:
 
     def batch(self, data, rng: np.random.Generator, batch_size: int) -> dict:
         n = self.net
-        return data.sample(rng, batch_size, n["state_frames"], n["chunk"], n["prompt_frames"],
-                           robot_video_frames=n["prompt_frames"], prompts_per_task=self.prompts_per_task,
-                           state_stride=n["chunk"])  # the policy sees a frame once per executed chunk
+        out = data.sample(rng, batch_size, n["state_frames"], n["chunk"], n["prompt_frames"],
+                          robot_video_frames=n["prompt_frames"], prompts_per_task=self.prompts_per_task,
+                          state_stride=n["chunk"])  # the policy sees a frame once per executed chunk
+        if self.swap_weight:
+            out["other_prompt_index"] = other_task_clips(out["prompt_index"], out["task_index"], rng)
+        return out
 
     def optimizer(self, model, steps: int):
         opt = torch.optim.AdamW(model.parameters(), lr=self.lr, weight_decay=self.wd)
@@ -153,7 +164,41 @@ class Vid2RobotLearner:
         with torch.no_grad():
             acc = (logits.argmax(-1) == target).float().mean()
         parts = dict(loss_action=l_act, loss_tcc=l_tcc, loss_video=l_vv, loss_text=l_vt, bin_accuracy=acc)
+        if self.swap_weight:
+            l_swap, gap = self.swap_loss(model, batch, clip_lat, state_lat, t["proprio"], logits, target)
+            loss = loss + self.swap_weight * l_swap / 4
+            parts.update(loss_swap=l_swap, swap_gap=gap)
         return loss, {k: float(v.detach()) for k, v in parts.items()}
+
+    def swap_loss(self, model, batch, clip_lat, state_lat, proprio, logits, target):
+        """The prompt-swap hinge over the samples with another task's clip in the batch, and the mean
+        gap (cross-entropy under the other prompt minus under its own) it pushes above the margin."""
+        other = torch.from_numpy(np.asarray(batch["other_prompt_index"])).to(clip_lat.device)
+        keep = other >= 0
+        if not keep.any():
+            zero = logits.sum() * 0.0
+            return zero, zero.detach()
+        wrong = model.action_logits(clip_lat[other[keep]], state_lat[keep], model.normalise_proprio(proprio[keep]))
+        gap = per_sample_ce(wrong, target[keep]) - per_sample_ce(logits[keep], target[keep])
+        return F.relu(self.swap_margin - gap).mean(), gap.detach().mean()
+
+
+def other_task_clips(prompt_index: np.ndarray, task_index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """For each sample, a random prompt clip of the batch whose task is not the sample's (-1: none there)."""
+    clip_task = np.full(int(prompt_index.max()) + 1, -1)
+    clip_task[prompt_index] = task_index
+    out = np.full(len(task_index), -1)
+    for i, task in enumerate(task_index):
+        others = np.flatnonzero(clip_task != task)
+        if len(others):
+            out[i] = others[rng.integers(0, len(others))]
+    return out
+
+
+def per_sample_ce(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """(B, C, D, bins), (B, C, D) -> (B,) the mean cross-entropy of each sample's chunk."""
+    ce = F.cross_entropy(logits.flatten(0, 2), target.flatten(), reduction="none")
+    return ce.view(len(target), -1).mean(1)
 
 
 def build_net(net: dict, cameras, tasks, stats: dict) -> Vid2RobotNet:

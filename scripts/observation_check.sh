@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The observation check (issue 39): one policy, two tasks from the same start (pick_cube and
+# push_cube share their scenes), and only the video says which. Its records, curves, probes and
+# tables land in results/observation_check/. The data live in their own root at 64x64 (robot
+# front + hand, human videos front); the evaluation takes its sizes from the checkpoint.
+#   scripts/observation_check.sh [data|train|probe|eval|all]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+OUT=results/observation_check
+DATA=${OBSERVATION_CHECK_DATA:-$HOME/.cache/roboreel/obs64}
+POLICY=${POLICY:-vid2robot_cpu_watch}
+STEPS=${STEPS:-15000}
+STEP=${1:-all}
+CKPT=checkpoints/$POLICY/ND/last.pt
+TASKS=(pick_cube push_cube)
+
+if [[ $STEP == all || $STEP == data ]]; then    # 0. 100 oracle trajectories a task (the same seeds), videos 0-99
+  for t in "${TASKS[@]}"; do
+    $PY -m roboreel.collect task=$t n=100 width=64 height=64 cameras=front,hand out=$DATA/robot/$t/ND &
+  done
+  wait
+  for t in "${TASKS[@]}"; do
+    $PY -m roboreel.demos synth task=$t condition=ND ids=0-99 cameras=front data.root=$DATA width=64 height=64 &
+  done
+  wait
+fi
+if [[ $STEP == all || $STEP == train ]]; then   # 1. both tasks, one model (2 cores; at most 2 hours)
+  $PY train.py policy=$POLICY suite=ND 'train.tasks=[pick_cube,push_cube]' train.steps=$STEPS logger=none \
+    train.threads=2 data.root=$DATA train.overwrite=${OVERWRITE:-false}
+  mkdir -p $OUT/$POLICY && cp checkpoints/$POLICY/ND/metrics.jsonl checkpoints/$POLICY/ND/loss.png $OUT/$POLICY/
+fi
+if [[ $STEP == all || $STEP == probe ]]; then   # 2. does the action read the prompt? (teacher-forced; first decisions)
+  $PY scripts/probe_prompt.py $CKPT --data-root $DATA --out $OUT/$POLICY/probe.txt
+fi
+if [[ $STEP == all || $STEP == eval ]]; then    # 3. 3 x 20 strict on each task's bank: paired, shuffled, blank; random
+  $PY run.py -m suite=ND task=pick_cube,push_cube policy=$POLICY task.criterion=strict eval.demo=paired,shuffled,blank \
+    'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/$POLICY \
+    eval.progress_bar=false data.root=$DATA
+  $PY run.py -m suite=ND task=pick_cube,push_cube policy=random task.criterion=strict \
+    'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/$POLICY \
+    eval.progress_bar=false data.root=$DATA
+fi

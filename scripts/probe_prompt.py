@@ -3,13 +3,13 @@
 1. Teacher-forced, on batches of its own training data (drawn as training draws them, no
    augmentation): each sample's action cross-entropy with its own prompt and with a prompt
    of another task in the batch. A decoder that ignores the prompt has a gap near zero.
-2. The first decision from one start: for bank entries of the first task, the chunk the
-   policy answers shown a video of each task (the policy class the runner evaluates, on the
-   real env), against the oracle's: how far apart are the two answers, and which task's
-   first motion is each nearer to (the oracle's first chunk of each task from the same start,
-   whose scenes are shared: `roboreel.tasks.cube`).
+2. From one start: for bank entries of the first task, where the policy's hand is after the
+   first `--steps` steps shown a video of each task (the policy class the runner evaluates, its
+   chunks executed closed loop on the real env), against each task's oracle from the same start
+   (the two tasks share their scenes: `roboreel.tasks.cube`): how far apart the two paths end,
+   and which oracle's hand each is nearer to.
 
-    python scripts/probe_prompt.py CHECKPOINT --data-root D [--tasks pick_cube,push_cube] [--batches 20] [--entries 10] [--out FILE]
+    python scripts/probe_prompt.py CHECKPOINT --data-root D [--tasks pick_cube,push_cube] [--steps 40] [--batches 20] [--entries 10] [--out FILE]
 """
 
 from __future__ import annotations
@@ -68,8 +68,9 @@ def learner_net(ckpt: dict):
     return net.eval()
 
 
-def first_decisions(path: str, ckpt: dict, data_root: str, entries: int, tasks: list[str]) -> list[dict]:
-    """Per bank entry of the first task: the policy's first chunk shown each task's video, and the oracles'."""
+def policy_paths(path: str, ckpt: dict, data_root: str, entries: int, tasks: list[str], steps: int) -> list[dict]:
+    """Per bank entry of the first task: where the policy's hand is after `steps` steps shown each task's
+    video (closed loop, its chunks executed), and where each task's oracle hand is from the same start."""
     from baselines.vid2robot.policy import Vid2RobotPolicy
     from roboreel.banks import EvaluationBank
     from roboreel.demos.dataset import DemoDataset
@@ -77,33 +78,37 @@ def first_decisions(path: str, ckpt: dict, data_root: str, entries: int, tasks: 
     from roboreel.protocol.simenvs import CPUEnvs
     from roboreel.tasks import make_env
 
-    sig = ckpt["signature"]
+    w, h = ckpt["signature"]["camera_size"]
     policy = Vid2RobotPolicy(path, name=ckpt["config"]["policy"]["name"], decoding="expectation")
     cams = tuple(policy.cameras)
-    w, h = sig["camera_size"]
     envs = CPUEnvs([make_env(tasks[0], cameras=cams, camera_width=w, camera_height=h, sensors_on_demand=True)], cams)
-    spec = envs.spec(tasks[0], 280)
+    spec = envs.spec(tasks[0], steps)
     policy.setup(spec)
     bank = EvaluationBank(task=tasks[0], distract=False)
     demos = {t: DemoDataset(Path(data_root) / "human", t, "ND", split=list(range(80, 80 + entries))) for t in tasks}
-    oracle = oracle_first_chunks(tasks, bank, entries, policy.net.chunk)
+    oracle = oracle_hands(tasks, bank, entries, steps)
     rows = []
     for e in range(entries):
-        entry = bank.entry(e)
-        answers = {}
+        entry, hands = bank.entry(e), {}
         for t in tasks:
             envs.restore([0], [entry])
-            ep = Episode(task=tasks[0], description="", demo=demos[t][e], action_space=spec.action_space(), seed=entry.seed)
-            policy.reset([ep], np.asarray([0]))
-            obs = envs.observe([0], policy.observations, envs.qpos_action(0)[None])
-            answers[t] = policy.act(obs, np.asarray([0]))[0]
-        rows.append(dict(entry=e, answers=answers, oracle={t: c[e] for t, c in oracle.items()}))
+            policy.reset([Episode(task=tasks[0], description="", demo=demos[t][80 + e], action_space=spec.action_space(),
+                                  seed=entry.seed)], np.asarray([0]))
+            prev, done = envs.qpos_action(0), 0
+            while done < steps:
+                obs = envs.observe([0], policy.observations, prev[None])
+                chunk = policy.act(obs, np.asarray([0]))[0][: steps - done]
+                for a in chunk:
+                    envs.step_one(0, a)
+                prev, done = chunk[-1], done + len(chunk)
+            hands[t] = envs.envs[0].unwrapped.agent.tcp.pose.p[0].cpu().numpy().copy()
+        rows.append(dict(entry=e, policy=hands, oracle={t: o[e] for t, o in oracle.items()}))
     envs.close()
     return rows
 
 
-def oracle_first_chunks(tasks, bank, entries: int, chunk: int) -> dict:
-    """Each task's oracle, from the first task's bank entries (the scene is shared): its first `chunk` actions."""
+def oracle_hands(tasks, bank, entries: int, steps: int) -> dict:
+    """Each task's oracle from the first task's bank entries (the scene is shared): its hand after `steps` steps."""
     from roboreel.banks import restore
     from roboreel.policies.base import Episode
     from roboreel.policies.oracle import OraclePolicy
@@ -111,22 +116,21 @@ def oracle_first_chunks(tasks, bank, entries: int, chunk: int) -> dict:
 
     out = {}
     for t in tasks:
-        env = make_env(t)
-        chunks = []
+        env, hands = make_env(t), []
         for e in range(entries):
             entry = bank.entry(e)
             restore(env, entry)
             pol = OraclePolicy()
             pol.reset(Episode(task=t, description="", demo=None, action_space=env.action_space, seed=entry.seed,
                               env=env.unwrapped))
-            acts = []
-            while len(acts) < chunk:
-                a = np.atleast_2d(pol.act({}))
-                for row in a[: chunk - len(acts)]:
-                    acts.append(row)
-                    env.step(row)
-            chunks.append(np.stack(acts))
-        out[t] = chunks
+            actions = []
+            while len(actions) < steps:
+                chunk = np.atleast_2d(pol.act({}))[: steps - len(actions)]
+                actions += list(chunk)
+                for a in chunk:
+                    env.step(a)
+            hands.append(env.unwrapped.agent.tcp.pose.p[0].cpu().numpy().copy())
+        out[t] = hands
         env.close()
     return out
 
@@ -138,6 +142,7 @@ def main() -> None:
     ap.add_argument("--batches", type=int, default=20)
     ap.add_argument("--batch-size", type=int, default=32)
     ap.add_argument("--entries", type=int, default=10)
+    ap.add_argument("--steps", type=int, default=40, help="probe 2: steps from the start")
     ap.add_argument("--tasks", default="pick_cube,push_cube", help="two tasks sharing their scenes (the first's bank)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -149,17 +154,19 @@ def main() -> None:
     lines.append(f"1. teacher-forced on {tf['samples']} training samples: action CE own prompt {tf['own']:.4f}, "
                  f"another task's {tf['other']:.4f}, gap {tf['gap']:+.4f} (positive in {100 * tf['gap_positive']:.0f} %)")
     tasks = args.tasks.split(",")
-    rows = first_decisions(args.checkpoint, ckpt, args.data_root, args.entries, tasks)
-    lines.append(f"2. first chunk from {len(rows)} {tasks[0]} bank entries, shown each task's video (rad, mean |a - b| "
-                 "over the arm's 7 joints and the chunk)")
-    lines.append(f"{'entry':>5s} {'policy: ' + ' vs '.join(tasks):>32s} {'oracles: ' + ' vs '.join(tasks):>32s}  "
-                 "nearer oracle (shown " + ", ".join(tasks) + ")")
+    rows = policy_paths(args.checkpoint, ckpt, args.data_root, args.entries, tasks, args.steps)
+    lines.append(f"2. the hand after {args.steps} steps from {len(rows)} {tasks[0]} bank entries, shown each task's video "
+                 f"(cm apart; the oracles' from the same start)")
+    lines.append(f"{'entry':>5s} {'policy ' + '-'.join(tasks):>24s} {'oracles ' + '-'.join(tasks):>24s}  "
+                 f"nearer oracle shown {', '.join(tasks)}")
+    nearer_own = 0
     for r in rows:
-        a, o = r["answers"], r["oracle"]
-        apart = np.abs(a[tasks[0]][:, :7] - a[tasks[1]][:, :7]).mean()
-        oracle_apart = np.abs(o[tasks[0]][:, :7] - o[tasks[1]][:, :7]).mean()
-        nearer = [min(tasks, key=lambda t, s=s: np.abs(a[s][:, :7] - o[t][:, :7]).mean()) for s in tasks]
-        lines.append(f"{r['entry']:5d} {apart:32.4f} {oracle_apart:32.4f}  {', '.join(nearer)}")
+        p, o = r["policy"], r["oracle"]
+        nearer = [min(tasks, key=lambda t, s=s: np.linalg.norm(p[s] - o[t])) for s in tasks]
+        nearer_own += sum(n == s for n, s in zip(nearer, tasks, strict=True))
+        lines.append(f"{r['entry']:5d} {100 * np.linalg.norm(p[tasks[0]] - p[tasks[1]]):24.1f} "
+                     f"{100 * np.linalg.norm(o[tasks[0]] - o[tasks[1]]):24.1f}  {', '.join(nearer)}")
+    lines.append(f"nearer the shown task's oracle: {nearer_own} of {2 * len(rows)}")
     print("\n".join(lines))
     if args.out:
         with open(args.out, "a") as f:

@@ -34,17 +34,7 @@ from roboreel.tasks.cube import CubeOnTableEnv
 
 @register_task("pick_cube", "RoboReel-PickCube-v1", max_episode_steps=280, version=1)
 class PickCubeEnv(CubeOnTableEnv):
-    """Lift the blue cube at least 3 cm above the table."""
-
-    def __init__(self, *args, lift_height=0.03, require_grasp=True, **kwargs):
-        self.lift_height, self.require_grasp = lift_height, require_grasp
-        super().__init__(*args, **kwargs)
+    """Lift the blue cube at least 3 cm above the table (its thresholds: `CubeOnTableEnv`'s)."""
 
     def evaluate(self) -> dict:
-        lift = self.cube.pose.p[:, 2] - self.cube_spec.half_size[2]
-        grasped = self.agent.is_grasping(self.cube)
-        success = lift >= self.lift_height
-        if self.require_grasp:
-            success = success & grasped
-        return dict(success=success, lift=lift, grasped=grasped)
-
+        return self.lift_reading()

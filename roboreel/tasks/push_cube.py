@@ -30,17 +30,16 @@ from __future__ import annotations
 
 import torch
 
-from roboreel.tasks import criteria
 from roboreel.tasks.base import register_task
 from roboreel.tasks.cube import CubeOnTableEnv
 
 
 @register_task("push_cube", "RoboReel-PushCube-v1", max_episode_steps=270, version=1)
 class PushCubeEnv(CubeOnTableEnv):
-    """Push the blue cube at least 5 cm away from its start in the xy-plane."""
+    """Push the blue cube at least 5 cm (`push_distance`) away from its start in the xy-plane."""
 
-    def __init__(self, *args, push_distance=0.05, max_push=0.25, **kwargs):
-        self.push_distance, self.max_push = push_distance, max_push
+    def __init__(self, *args, **kwargs):
+        # `push_distance` and `max_push` are `CubeOnTableEnv`'s: the pick scene judges a push too.
         self.start_xy: torch.Tensor | None = None
         super().__init__(*args, **kwargs)
 
@@ -58,6 +57,4 @@ class PushCubeEnv(CubeOnTableEnv):
         return dict(success=displacement >= self.push_distance, displacement=displacement)
 
     def strict_conditions(self, info: dict):
-        on_table = (self.cube.pose.p[:, 2] - self.cube_spec.rest_z).abs() <= 0.005
-        return ((info["displacement"] <= self.max_push) & criteria.at_rest(self.cube)
-                & criteria.face_down(self.cube) & on_table & ~self.agent.is_grasping(self.cube))
+        return self.push_strict(info["displacement"])

@@ -44,6 +44,14 @@ def shuffled_task(task: str, tasks: Sequence[str], run: int, rollout: int) -> st
     return others[(run * EVAL_DEMOS + rollout) % len(others)]
 
 
+def shown_task(spec: RolloutSpec, task: str) -> str | None:
+    """The task whose video rollout `spec` of `task` is shown: another's (shuffled), its own (paired),
+    or None (no video in the suite, or a blank one: it shows no task)."""
+    if spec.demo_id is None or spec.demo_mode == "blank":
+        return None
+    return spec.demo_task or task
+
+
 def run_plan(run: int, rollouts: int, runs: int, with_demos: bool, bank_size: int | None = None,
              task: str | None = None, demo: str = "paired", tasks: Sequence[str] = ()) -> list[RolloutSpec]:
     """The rollouts of evaluation run `run` (entries owned by (run, rollout), see `entry_index`)."""

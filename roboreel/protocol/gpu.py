@@ -150,6 +150,7 @@ class GPUEnvs:
         self.u = self.env.unwrapped
         self._obs, self._info = None, {}
         self._final: dict[int, tuple[bool, dict]] = {}
+        self._judged: dict[int, dict[str, bool]] = {}  # sub-env -> task -> its strict criterion as the rollout ended
         self._held = np.zeros((self.num_envs, ACTION_DIM), dtype=np.float32)  # a masked sub-env holds its last action
 
     def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
@@ -173,6 +174,8 @@ class GPUEnvs:
             scenes = wave_clutter(self.u.distractor_scenes, env_idx, entries, self.num_envs)
             options.update(reconfigure=scenes != self.u.distractor_scenes, distractor_scenes=scenes)
         self._obs, self._info = self.env.reset(seed=[e.seed for e in entries], options=options)
+        for i in env_idx:
+            self._judged.pop(int(i), None)
 
     def qpos_action(self, i: int) -> np.ndarray:
         qpos = self.u.agent.robot.get_qpos()[i, :7].cpu().numpy()
@@ -240,13 +243,27 @@ class GPUEnvs:
         out = {i: (bool(success[i]), bool(term[i]), bool(trunc[i])) for i in active}
         for i in active:  # what the record needs is read now: the sub-env keeps stepping after it ends
             self._final[i] = (bool(success[i]), progress_of(self._info, i))
+        self._judge([i for i in active if term[i] or trunc[i]])
         return out
+
+    def _judge(self, ending: list[int]) -> None:
+        """Every task this scene can judge, on the state of sub-envs `ending`: where a rollout ends
+        (terminated or truncated: the loop ends none else but by an error), once for the batch."""
+        if not ending:
+            return
+        judged = {task: self.u.judge(task, self._info).cpu().numpy() for task in self.u.judged_tasks()}
+        for i in ending:
+            self._judged[i] = {task: bool(v[i]) for task, v in judged.items()}
 
     def final_success(self, i: int) -> bool:
         return self._final.get(i, (False, {}))[0]
 
     def progress(self, i: int) -> dict:
         return self._final.get(i, (False, {}))[1]
+
+    def shown_task_success(self, i: int, task: str) -> bool | None:
+        """`task`'s strict criterion on sub-env i's state as its rollout ended (None: not judged here)."""
+        return self._judged.get(i, {}).get(task)
 
     def final_state_sha256(self, i: int) -> str:
         held = len(self.u.distractor_scenes[i]) if self.u.distractor_scenes else 0

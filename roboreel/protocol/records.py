@@ -39,7 +39,10 @@ class RolloutRecord:
     Cell and plan: task, suite (the label), policy, family / order / preset (the row's
     place in a table), criterion, run, rollout, bank_entry, demo_id, demo_task (the task whose
     video was shown, when not its own), demo_mode (paired, shuffled, blank), demo_stand_in.
-    Outcome: success (at the episode's end), success_once, steps, seconds, failure_reason
+    Outcome: success (at the episode's end), success_once, shown_task_success (the strict
+    criterion of the task whose video was shown, its own when paired, on the final state; None
+    where the scene cannot judge it, no video or a blank one was shown, or the rollout errored),
+    steps, seconds, failure_reason
     (one of `FAILURE_REASONS`), error, progress (the task's partial progress), policy_info
     (the policy's own notes: a plan, a count, a server message), latency_ms (mean wall
     time of one policy call, per chunk). Reproduction: action_sha256 (every executed
@@ -63,6 +66,7 @@ class RolloutRecord:
     demo_mode: str = "paired"
     demo_stand_in: bool | None = None
     success_once: bool = False
+    shown_task_success: bool | None = None
     steps: int = 0
     seconds: float = 0.0
     failure_reason: str | None = None

@@ -45,6 +45,7 @@ class Outcome:
 
     success: bool = False
     success_once: bool = False
+    shown_task_success: bool | None = None
     steps: int = 0
     seconds: float = 0.0
     failure_reason: str | None = None
@@ -138,11 +139,15 @@ class RolloutLoop:
             runs one wave of B rollouts at a time.
         recorder: a `videos.FrameRecorder` filming the saved rollouts after each restore and
             step (it only reads what the envs rendered), or None.
+        shown_task: spec -> the task whose video the rollout is shown (judged on its final state:
+            `Outcome.shown_task_success`), or None where it shows none; None: nothing is judged.
     """
 
     def __init__(self, envs, policy: Policy, entry: Callable, episode: Callable[[RolloutSpec, int], Episode],
-                 stop_on_success: bool = True, refill: bool = True, recorder=None):
+                 stop_on_success: bool = True, refill: bool = True, recorder=None,
+                 shown_task: Callable[[RolloutSpec], str | None] | None = None):
         self.envs, self.policy, self.entry, self.episode = envs, policy, entry, episode
+        self.shown_task = shown_task
         self.stop_on_success, self.refill, self.recorder = stop_on_success, refill, recorder
         self.wants = tuple(policy.observations)
         self._proprio = "proprio" in self.wants  # the previous action is kept only for a policy reading it
@@ -323,6 +328,9 @@ class RolloutLoop:
         if reason is None and not out.success:
             out.failure_reason = "timeout"
         out.progress = self._safe(lambda: self.envs.progress(i), {})
+        shown = self.shown_task(slot.spec) if self.shown_task is not None and reason is None else None
+        if shown is not None:  # an errored rollout's final state is no result of the policy's
+            out.shown_task_success = self._safe(lambda: self.envs.shown_task_success(i, shown), None)
         out.final_state_sha256 = self._safe(lambda: self.envs.final_state_sha256(i), None)
         out.action_sha256 = hashlib.sha256(memoryview(slot.sent)[: out.steps * _ROW]).hexdigest()  # the rows executed
         out.latency_ms = round(1e3 * slot.latency / slot.calls, 3) if slot.calls else None

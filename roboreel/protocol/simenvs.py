@@ -3,7 +3,8 @@
 `CPUEnvs` holds B ManiSkill CPU envs (B = 1 in the serial and workers executors) and
 steps only the sub-envs still in an episode. `GPUEnvs` (in `roboreel.protocol.gpu`) is
 one ManiSkill env with `num_envs = B` on the GPU simulation. Both give the rollout loop
-the same five calls: `restore`, `observe`, `step`, `final_state_sha256`, `progress`.
+the same calls: `restore`, `observe`, `step`, `final_success`, `progress`,
+`shown_task_success`, `final_state_sha256`.
 Observations are assembled only as the policy declares them (`Policy.observations`), and
 with `sensors_on_demand` envs (`eval.camera_render=on_demand`) a sub-env's cameras are
 rendered only when `observe` or `views` reads them at a state, once: a step leaves them out.
@@ -176,6 +177,13 @@ class CPUEnvs:
 
     def progress(self, i: int) -> dict:
         return progress_of(self._info[i])
+
+    def shown_task_success(self, i: int, task: str) -> bool | None:
+        """`task`'s strict criterion on sub-env i's final state, or None where its scene cannot judge it."""
+        u = self.envs[i].unwrapped
+        if task not in u.judged_tasks():
+            return None
+        return bool(u.judge(task, self._info[i])[0])
 
     def final_state_sha256(self, i: int) -> str:
         return state_sha256(self.envs[i].unwrapped.get_state_dict())

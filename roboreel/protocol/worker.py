@@ -21,7 +21,7 @@ import roboreel
 import roboreel.assets  # noqa: F401  (imported here, before freeze_gc, not first by the env build)
 from roboreel.demos.dataset import BlankDemo
 from roboreel.policies.base import Episode, as_batched
-from roboreel.protocol.cell import RolloutSpec
+from roboreel.protocol.cell import RolloutSpec, shown_task
 from roboreel.protocol.identity import horizon, run_label, suite_distract
 from roboreel.protocol.records import RolloutRecord
 from roboreel.protocol.rollout import RolloutLoop
@@ -181,7 +181,8 @@ class RolloutWorker:
     def run(self, specs: Iterable[RolloutSpec], refill: bool = True) -> Iterator[RolloutRecord]:
         """Run the planned rollouts; yield each record as its rollout finishes."""
         loop = RolloutLoop(self.envs, self.policy, self.bank.entry, self.episode,
-                           stop_on_success=self.cfg.eval.stop_on_success, refill=refill, recorder=self.recorder)
+                           stop_on_success=self.cfg.eval.stop_on_success, refill=refill, recorder=self.recorder,
+                           shown_task=lambda spec: shown_task(spec, self.task))
         for spec, out in loop.run(specs):
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,

@@ -9,7 +9,8 @@ tables are found by folder; a file whose records name another suite, policy or t
 counted where it lies, with a ``RecordWarning``. ``run`` falls back to the file name.
 A line that is not valid JSON (a job killed mid-write leaves a truncated last line) is
 skipped with a ``RecordWarning``. What the reader cannot vouch for is refused with a
-``RecordError`` naming the file: a ``success`` that is not a boolean, two lines for one
+``RecordError`` naming the file: a ``success`` that is not a boolean (or a
+``shown_task_success`` neither boolean nor null), two lines for one
 ``(run, rollout)`` of a cell (the writer never writes a rollout twice: a resumed job
 appends only missing ones, ``overwrite=true`` moves the old file aside, and
 ``eval.retry_errors=true`` moves an errored rollout's line aside before running it again).
@@ -34,6 +35,7 @@ RECORD_COLUMNS = (
     "run",
     "rollout",
     "success",
+    "shown_task_success",
     "failure_reason",
     "demo_stand_in",
     "robot_visuals",
@@ -97,12 +99,19 @@ def _parse_lines(path: Path) -> list[tuple[int, dict]]:
     return parsed
 
 
-def _record_row(record: dict, path: Path, number: int) -> dict:
+def _check_verdicts(record: dict, path: Path, number: int) -> None:
+    """Refuse a record whose `success` is not a bool, or whose `shown_task_success` is neither a bool nor null."""
     if "success" not in record:
         raise RecordError(f"{path}:{number}: record has no 'success' key")
-    if not isinstance(record["success"], bool):
-        raise RecordError(f"{path}:{number}: 'success' is {record['success']!r}, not true or false; "
-                          "fix or remove this line (only the simulator's verdict is counted)")
+    for key, allowed in (("success", "true or false"), ("shown_task_success", "true, false or null")):
+        value = record.get(key)
+        if not isinstance(value, bool) and (key == "success" or value is not None):
+            raise RecordError(f"{path}:{number}: '{key}' is {value!r}, not {allowed}; "
+                              "fix or remove this line (only the simulator's verdict is counted)")
+
+
+def _record_row(record: dict, path: Path, number: int) -> dict:
+    _check_verdicts(record, path, number)
     # Hand-made and pre-schema files may lack the plan's fields: the folder and the file
     # name give the cell and the run, a missing rollout stays unknown.
     label, policy, task = path.parts[-4:-1]
@@ -119,6 +128,7 @@ def _record_row(record: dict, path: Path, number: int) -> dict:
         "run": rec.run,
         "rollout": rec.rollout if rec.rollout >= 0 else None,
         "success": bool(rec.success),
+        "shown_task_success": rec.shown_task_success,
         "failure_reason": rec.failure_reason,
         "demo_stand_in": rec.demo_stand_in,
         "robot_visuals": versions.get("robot_visuals"),
@@ -191,8 +201,8 @@ def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -
 
     Returns:
         One row per rollout with the columns ``RECORD_COLUMNS``; ``rollout`` is a
-        nullable integer, ``failure_reason`` / ``demo_stand_in`` / ``robot_visuals`` are
-        ``None`` where the record does not say.
+        nullable integer, ``shown_task_success`` / ``failure_reason`` / ``demo_stand_in`` /
+        ``robot_visuals`` are ``None`` where the record does not say.
 
     Raises:
         RecordError: a record without a boolean ``success``, or a rollout recorded twice.
@@ -200,7 +210,7 @@ def read_records(results_dir: str | Path, labels: Iterable[str] | None = None) -
     rows = [row for path in record_files(Path(results_dir), labels) for row in _read_file(path)]
     frame = pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
     frame = frame.astype({"run": "int64", "rollout": "Int64", "success": "bool", "line": "int64"})
-    for column in ("failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "weights", "criterion",
+    for column in ("shown_task_success", "failure_reason", "demo_stand_in", "robot_visuals", "family", "order", "preset", "weights", "criterion",
                    "demo_mode", "config_hash", "sim_backend"):
         frame[column] = frame[column].astype(object).where(frame[column].notna(), None)
     _refuse_duplicates(frame)

@@ -11,7 +11,9 @@ random row of its label rollout by rollout (the same bank entries): ``p_vs_rando
 one-sided exact McNemar p-value and ``above_chance`` whether it is below 5 %. Where the
 label has a shuffled-demo twin (``ND`` and ``ND-shuffled``), each learned cell is tested
 against its own shuffled cell the same way (``p_vs_shuffled``, ``above_shuffled``): a row
-not above it has not been shown to learn from the video (each task has its own scene). The frame
+not above it has not been shown to learn from the video (each task has its own scene). Where
+the records say whether each rollout did the task its video showed (``shown_task_success``),
+the cell's ``shown_task_success`` column, beside ``mean``, is the percent that did. The frame
 refuses what it cannot vouch for (``RecordError``): one cell's records made with
 different config hashes or on different simulation backends, and a policy folder with no
 metadata saying its family.
@@ -63,6 +65,10 @@ STAT_COLUMNS = (
     "reused_from",
     "not_run",
 )
+# The percent of a cell's rollouts that did the task their video showed (`RolloutRecord.shown_task_success`,
+# over the rollouts it could be judged on): a column beside `mean` only in a table whose records carry it,
+# so the tables of older records keep their columns.
+SHOWN = "shown_task_success"
 CHANCE_POLICY, ALPHA = "random", 0.05
 SHUFFLED = "-shuffled"  # the label of a run's shuffled-demo ablation: ND -> ND-shuffled
 
@@ -179,7 +185,14 @@ def _cell_row(
     row["weights"] = _one(cell, "weights")
     row["criterion"], row["demo_mode"] = _one(cell, "criterion"), _one(cell, "demo_mode")
     row["reused_from"] = _one(cell, "reused_from") if "reused_from" in cell else None
+    row.update(_shown_rate(cell))
     return row
+
+
+def _shown_rate(cell: pd.DataFrame) -> dict:
+    """{SHOWN: percent} of the cell's rollouts judged on their shown task, or {} where none was."""
+    judged = [bool(v) for v in cell[SHOWN] if v is not None] if SHOWN in cell else []
+    return {SHOWN: 100.0 * sum(judged) / len(judged)} if judged else {}
 
 
 def _versus(row: dict, cell: pd.DataFrame, other: pd.DataFrame, expected_runs: int, p_key: str, above_key: str) -> dict:
@@ -195,7 +208,10 @@ def _order_columns(frame: pd.DataFrame, expected_runs: int) -> pd.DataFrame:
     runs = {int(c[3:]) for c in frame.columns if c.startswith("run") and c[3:].isdigit()}
     run_columns = [f"run{k}" for k in sorted(runs | set(range(expected_runs)))]
     head = ["label", "setting", "policy", "display_name", "family", "order", "task"]
-    columns = [*head, "task_display", "status", *run_columns, *STAT_COLUMNS]
+    stats = list(STAT_COLUMNS)
+    if SHOWN in frame.columns:
+        stats.insert(stats.index("mean") + 1, SHOWN)
+    columns = [*head, "task_display", "status", *run_columns, *stats]
     return frame.reindex(columns=columns)
 
 
@@ -321,7 +337,9 @@ def cell_text(row: pd.Series) -> str:
     text += "" if row["complete"] else " †"
     text += " ‡" if row["n_errors"] else ""
     text += " §" if failed_test(row, "above_chance") else ""
-    return text + (" ¶" if failed_test(row, "above_shuffled") else "")
+    text += " ¶" if failed_test(row, "above_shuffled") else ""
+    shown = row.get(SHOWN)
+    return text if shown is None or pd.isna(shown) else f"{text} [shown {shown:.1f}]"
 
 
 def _column_names(frame: pd.DataFrame) -> pd.Series:
@@ -361,6 +379,9 @@ def format_table_text(df: pd.DataFrame) -> str:
     if (evaluated["above_shuffled"] == False).any():  # noqa: E712
         lines.append("¶ not above its own shuffled-demo run on the same bank entries (the same test): "
                      "not shown to learn from the video")
+    if SHOWN in frame and frame[SHOWN].notna().any():
+        lines.append("[shown X]: X % of the rollouts did the task their video showed (its strict criterion on "
+                     "the final state; paired: the task itself), over those the scene could judge")
     for _, row in frame[frame["not_run"].notna()].iterrows():
         lines.append(f"-- not run: {row['display_name']} {row['task']}: {row['not_run']}")
     if frame["n_errors"].fillna(0).sum():

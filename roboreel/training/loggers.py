@@ -18,7 +18,7 @@ from pathlib import Path
 
 METRICS = "metrics.jsonl"
 RECORD_COLUMNS = ("run", "rollout", "bank_entry", "demo_id", "demo_task", "demo_mode", "success", "success_once",
-                  "steps", "seconds", "failure_reason", "error", "latency_ms", "progress", "policy_info",
+                  "shown_task_success", "steps", "seconds", "failure_reason", "error", "latency_ms", "progress", "policy_info",
                   "action_sha256", "final_state_sha256", "executor", "config_hash")
 
 

@@ -70,6 +70,7 @@ class EvalConfig:
     progress_bar: bool = True
     executor: str = "serial"
     demo: str = "paired"  # paired | shuffled (another task's video) | blank (a black video): the ablations
+    demo_pool: list[str] | None = None  # shuffled: the tasks whose videos are shown; null: the checkpoint's, else the suite's
     workers: Any = "auto"  # a count >= 1, or auto (the free cores); only for executor=workers
     save_videos: int = 0  # film the first K rollouts of each run (roboreel.protocol.videos); never changes a record
     retry_errors: bool = False  # run the policy_error / env_error rollouts again (their records kept aside)

@@ -5,6 +5,7 @@ rollouts: 20           # rollouts per run; rollout i of run k starts from bank e
 stop_on_success: true  # end an episode at its first success (success == final success)
 progress_bar: true
 demo: paired           # paired | shuffled (another task's video, same id) | blank (black, same length)
+demo_pool: null        # shuffled: the tasks whose videos are shown, e.g. [pick_cube,push_cube]; null: the policy checkpoint's training tasks where it names two or more, else benchmark_tasks
 executor: serial       # serial (the reference) | workers (eval.workers processes) | gpu (ManiSkill GPU sim)
 workers: auto          # executor=workers: processes, or auto (the free cores); never changes a record
 retry_errors: false    # true: the run's policy_error / env_error rollouts run again (their records kept in run<K>.jsonl.<time>.errors)

@@ -4,7 +4,8 @@ Rollout i of run k starts from bank entry `20k + i` (beyond 20 rollouts: from th
 top, see `entry_index`) and is shown evaluation video `80 + (i mod 20)`: the same 20
 videos in every run, paired with different starts. The demo ablations (`eval.demo`) keep
 that plan and change only what is shown: `shuffled`, the same video id of another task
-(the other tasks in turn); `blank`, a black video as long as the paired one.
+(the other tasks of the pool in turn: `eval.demo_pool`, see `roboreel.protocol.visuals`);
+`blank`, a black video as long as the paired one.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def shuffled_task(task: str, tasks: Sequence[str], run: int, rollout: int) -> st
     """The other task whose video rollout `rollout` of run `run` is shown: each in turn."""
     others = sorted(t for t in tasks if t != task)
     if not others:
-        raise ValueError(f"eval.demo=shuffled needs another task than {task} to take videos from")
+        raise ValueError(f"eval.demo=shuffled needs another task than {task} to take videos from (the pool holds "
+                         f"{sorted(set(tasks))}); name them with eval.demo_pool=[...] or benchmark_tasks")
     return others[(run * EVAL_DEMOS + rollout) % len(others)]
 
 

@@ -65,6 +65,7 @@ def config_hash(cfg: DictConfig) -> str:
     c = OmegaConf.to_container(cfg, resolve=True)
     c.pop("hydra", None)
     executor = (c.get("eval") or {}).get("executor", "serial")
+    hashed_demo_pool(c)
     for dotted in HASH_EXCLUDED:
         drop_dotted(c, dotted)
     if "policy" in c:
@@ -78,6 +79,21 @@ def config_hash(cfg: DictConfig) -> str:
 
         c["strict_version"] = STRICT_VERSION  # its thresholds are code, not config
     return hashlib.sha256(json.dumps(c, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def hashed_demo_pool(c: dict) -> None:
+    """Keep `eval.demo_pool` in the plain config `c` only where it chooses the videos shown: a shuffled
+    run's pool, named or its checkpoint's, as a sorted set (the plan does not depend on its order).
+
+    A null pool (the suite's tasks, `benchmark_tasks`, which is not hashed either, as before the key
+    existed) and a paired or blank run's pool are left out, so every committed record keeps its hash.
+    """
+    e = c.get("eval")
+    if not isinstance(e, dict) or "demo_pool" not in e:
+        return
+    pool = e.pop("demo_pool")
+    if pool is not None and e.get("demo") == "shuffled":
+        e["demo_pool"] = sorted({str(t) for t in pool})
 
 
 def sim_backend(executor: str) -> str:

@@ -29,7 +29,7 @@ from roboreel.protocol.identity import (
 )
 from roboreel.protocol.records import RecordLog, RolloutRecord, record_template
 from roboreel.protocol.videos import Clip, RunVideos, demo_strip
-from roboreel.protocol.visuals import resolve_visuals
+from roboreel.protocol.visuals import demo_pool, resolve_demo_pool, resolve_visuals
 from roboreel.protocol.worker import build, saved_videos
 
 log = logging.getLogger("roboreel")
@@ -58,14 +58,16 @@ class RunSession:
                 f"same scenes and videos): not run again. python run.py suite={reused} policy={cfg.policy.name} "
                 f"task={self.task} runs it; the {cfg.suite.name} table reads those records (footnoted)")
         # Before anything reads them: the hash, the records, the demos and the workers see the
-        # camera and demo sizes the policy's checkpoint implies, never null.
+        # camera and demo sizes the policy's checkpoint implies, never null, and a shuffled run's
+        # pool of videos the tasks it was trained on.
         resolve_visuals(cfg)
+        resolve_demo_pool(cfg)
         executors.check(cfg)  # a bad executor setting fails before anything is built
         self.bank = build(cfg.bank, task=self.task, distract=self.distract)
         e = cfg.eval
         self.plan = run_plan(e.run, e.rollouts, e.runs, with_demos=cfg.suite.demo_condition is not None,
                              bank_size=len(self.bank), task=self.task, demo=e.demo,
-                             tasks=str(cfg.benchmark_tasks).split(","))
+                             tasks=demo_pool(cfg))
         self.bank.entry(max(s.bank_entry for s in self.plan))  # too small a bank fails before any env is built
         root = results_root(cfg)
         write_policy_meta(root / self.label, cfg)

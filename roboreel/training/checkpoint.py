@@ -82,12 +82,12 @@ def load(path: str | Path, train_command: str = "") -> dict:
     return ckpt
 
 
-def read_signature(path: str | Path) -> dict | None:
-    """The visual signature stored in the checkpoint at `path`, or None where none can be read.
+def _peek(path: str | Path) -> dict | None:
+    """The checkpoint at `path` with its tensors memory-mapped, not read; None where none can be read.
 
-    The tensors are memory-mapped, not read: a run asks this before it builds anything (the
-    camera size its config leaves to the checkpoint), and a pi0.5 checkpoint is gigabytes. A
-    missing or unreadable file is None here: the policy's `load` names what is wrong with it.
+    A run asks this before it builds anything (what its config leaves to the checkpoint), and a
+    pi0.5 checkpoint is gigabytes. A missing or unreadable file is None here: the policy's `load`
+    names what is wrong with it.
     """
     path = Path(path).expanduser()
     if not path.is_file():
@@ -96,5 +96,16 @@ def read_signature(path: str | Path) -> dict | None:
         ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     except Exception:  # noqa: BLE001  (a torn or foreign file: `load` says so when the policy is built)
         return None
-    signature = ckpt.get("signature") if isinstance(ckpt, dict) else None
+    return ckpt if isinstance(ckpt, dict) else None
+
+
+def read_signature(path: str | Path) -> dict | None:
+    """The visual signature stored in the checkpoint at `path`, or None where none can be read."""
+    signature = (_peek(path) or {}).get("signature")
     return dict(signature) if isinstance(signature, dict) else None
+
+
+def read_trained_tasks(path: str | Path) -> list[str] | None:
+    """The tasks the checkpoint at `path` was trained on (its `tasks`), or None where it names none."""
+    tasks = (_peek(path) or {}).get("tasks")
+    return [str(t) for t in tasks] if isinstance(tasks, list | tuple) else None

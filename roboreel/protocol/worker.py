@@ -180,9 +180,12 @@ class RolloutWorker:
 
     def run(self, specs: Iterable[RolloutSpec], refill: bool = True) -> Iterator[RolloutRecord]:
         """Run the planned rollouts; yield each record as its rollout finishes."""
+        # Judged only where the scene can judge another task than its own (the cube tasks): elsewhere the
+        # shown task of a paired run is the task itself, and its verdict the success column again.
+        judges_others = len(self.envs.unwrapped(0).judged_tasks()) > 1
         loop = RolloutLoop(self.envs, self.policy, self.bank.entry, self.episode,
                            stop_on_success=self.cfg.eval.stop_on_success, refill=refill, recorder=self.recorder,
-                           shown_task=lambda spec: shown_task(spec, self.task))
+                           shown_task=(lambda spec: shown_task(spec, self.task)) if judges_others else None)
         for spec, out in loop.run(specs):
             yield RolloutRecord(
                 **self.template, run=spec.run, rollout=spec.rollout, bank_entry=spec.bank_entry,

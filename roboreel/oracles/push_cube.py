@@ -2,10 +2,14 @@
 
 The push runs along one of the cube's horizontal face normals, so a finger's flat outer
 face meets a flat cube face. Of the four, the solver takes the one whose contact and end
-points sit best inside the Panda's comfortable reach and have IK solutions.
+points sit best inside the Panda's comfortable reach and have IK solutions. The phases read
+the cube only through its pose and size (`push`), so a policy that sees the cube in its
+observations runs the same motion (`baselines.video_watcher`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterator
 
 import numpy as np
 import sapien
@@ -48,11 +52,9 @@ def _pusher_pose(planner, xy, z: float, direction: np.ndarray) -> sapien.Pose | 
     return best
 
 
-def _plan_push(env, planner, push_by: float, gap: float, height: float):
+def _plan_push(planner, cube: sapien.Pose, half: float, push_by: float, gap: float, height: float):
     """(contact pose, end pose) of the best-placed feasible push, or raise OracleFailure."""
-    cube = env.cube.pose.sp
     c = np.asarray(cube.p[:2], float)
-    half = env.cube_spec.half_size[0]
     base = np.asarray(ROBOT_BASE[:2])
 
     def cost(d):
@@ -70,21 +72,26 @@ def _plan_push(env, planner, push_by: float, gap: float, height: float):
     raise OracleFailure("no reachable push direction")
 
 
-@SOLVERS.register("push_cube")
-def solve(env, planner, push_by: float = 0.08, gap: float = 0.02, height: float = 0.02,
-          hover: float = 0.08):
+def push(planner, cube: sapien.Pose, half: float, push_by: float = 0.08, gap: float = 0.02,
+         height: float = 0.02, hover: float = 0.08) -> Iterator[np.ndarray]:
     """Close the gripper above the contact point, lower it beside the cube, push straight.
 
     Args:
-        env: the unwrapped push_cube env.
-        planner: its `PandaPlanner`.
+        planner: a `PandaPlanner` (or an `ObservedPlanner`: only its joints and IK are read).
+        cube: the cube's pose now; half: its half side (m).
         push_by: how far the cube's centre should travel (m), above the 5 cm of success.
         gap: free space between the finger and the cube before contact (m).
         height: TCP height above the table while pushing (fingertips just above it).
         hover: height above `height` from which the gripper descends (m).
     """
-    contact, end = _plan_push(env, planner, push_by, gap, height)
+    contact, end = _plan_push(planner, cube, half, push_by, gap, height)
     above = sapien.Pose(p=contact.p + [0.0, 0.0, hover], q=contact.q)
     yield move(planner, above, GRIPPER_CLOSED, "pre-contact")
     yield move(planner, contact, GRIPPER_CLOSED, "contact", screw_only=True)
     yield move(planner, end, GRIPPER_CLOSED, "push", screw_only=True)
+
+
+@SOLVERS.register("push_cube")
+def solve(env, planner, **kwargs):
+    """`push` of the env's cube, planned from the live state (keyword arguments: `push`'s)."""
+    yield from push(planner, env.cube.pose.sp, env.cube_spec.half_size[0], **kwargs)

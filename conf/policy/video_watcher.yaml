@@ -1,0 +1,15 @@
+# The video watcher (baselines/video_watcher): the instrument's positive control (issue 39), no
+# learning. It reads only the shown video's pixels (the blue cube tracked in every rig camera: moved
+# sideways in one, a push; risen in all and sideways in none, a lift) to tell the tasks apart, then lifts
+# (SeeDo's pick primitive) or pushes (the push_cube oracle's motion) the cube from its own
+# observations. Paired it should do what it is shown; shown the other task's video it should do
+# that one instead (eval.demo=shuffled with 'benchmark_tasks="pick_cube,push_cube"').
+# Family explicit: the video becomes an explicit symbol (lifted / slid) that scripted motion executes.
+name: video_watcher
+display_name: Video watcher (scripted)
+family: explicit
+order: 9
+tasks: [pick_cube, push_cube]
+model:
+  _target_: baselines.video_watcher.VideoWatcherPolicy
+  demo_cameras: [egocentric, front, left, right]  # every rig camera: the stand-ins render them all unless demos.synth.cameras narrows them

@@ -22,7 +22,7 @@ SWEEPS = sorted(p.stem for p in (REPO / "sweeps").glob("*.yaml"))
 def test_every_policy_instantiates_with_metadata(compose, policy):
     cfg = compose(f"policy={policy}")
     assert cfg.policy.name == policy
-    assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference"}
+    assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference", "scripted"}  # scripted: video_watcher
     if cfg.policy.get("checkpoint") and (cfg.policy.get("backend") or "torch") == "torch":  # learned: weights train.py wrote
         from roboreel.protocol.worker import build
         from roboreel.training import CheckpointError

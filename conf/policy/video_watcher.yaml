@@ -4,11 +4,13 @@
 # (SeeDo's pick primitive) or pushes (the push_cube oracle's motion) the cube from its own
 # observations. Paired it should do what it is shown; shown the other task's video it should do
 # that one instead (eval.demo=shuffled with 'benchmark_tasks="pick_cube,push_cube"').
-# Family explicit: the video becomes an explicit symbol (lifted / slid) that scripted motion executes.
+# Family scripted: a control, not a method (no learning), in a group of its own between the methods
+# and the reference rows; one word, so its label fits a one-row group in table.tex (the two-line
+# "Explicit / Representation" of a lone row runs over the rule below it).
 name: video_watcher
-display_name: Video watcher (scripted)
-family: explicit
-order: 9
+display_name: Video watcher
+family: scripted
+order: 0
 tasks: [pick_cube, push_cube]
 model:
   _target_: baselines.video_watcher.VideoWatcherPolicy

@@ -22,7 +22,9 @@ SWEEPS = sorted(p.stem for p in (REPO / "sweeps").glob("*.yaml"))
 def test_every_policy_instantiates_with_metadata(compose, policy):
     cfg = compose(f"policy={policy}")
     assert cfg.policy.name == policy
-    assert cfg.policy.family in {"explicit", "implicit", "pose_defined", "reference", "scripted"}  # scripted: video_watcher
+    from roboreel.results.metadata import FAMILIES
+
+    assert cfg.policy.family in FAMILIES  # the results know its group (an unknown one only warns there)
     if cfg.policy.get("checkpoint") and (cfg.policy.get("backend") or "torch") == "torch":  # learned: weights train.py wrote
         from roboreel.protocol.worker import build
         from roboreel.training import CheckpointError

@@ -13,31 +13,14 @@ fails) the arm holds its pose until the episode ends: a failed rollout, not an e
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-
-import numpy as np
 
 from baselines.seedo.plan import PlanError, check_plan, quote
-from baselines.seedo.primitives import Scene, execute
-from roboreel.oracles.base import OracleFailure
+from baselines.seedo.primitives import Scene, ScriptedRun, execute
 from roboreel.oracles.planner import ObservedPlanner
 from roboreel.policies.base import EnvSpec, Episode, Policy
 from roboreel.vlm.plan import parse_steps
 
 PLANNERS = ("vlm", "expert")
-
-
-@dataclass
-class _Run:
-    """One sub-env's episode: its scene view, planner, plan and what the records say."""
-
-    scene: Scene
-    planner: ObservedPlanner
-    steps: tuple = ()
-    gen: object = None
-    error: BaseException | None = None
-    gripper: float = 1.0
-    info: dict = field(default_factory=dict)
 
 
 class SeeDoPolicy(Policy):
@@ -66,7 +49,7 @@ class SeeDoPolicy(Policy):
         self.planner, self.plans, self.name = planner, plans, name
         self.expert_plans = {k: list(v) for k, v in (expert_plans or {}).items()}
         self.uses_demo = planner == "vlm"
-        self.runs: dict[int, _Run] = {}
+        self.runs: dict[int, ScriptedRun] = {}
 
     @classmethod
     def watches(cls, model) -> bool:
@@ -99,41 +82,20 @@ class SeeDoPolicy(Policy):
     def reset(self, episodes: Sequence[Episode], env_idx) -> None:
         for episode, i in zip(episodes, env_idx, strict=True):
             scene = Scene(self.objects)
-            run = self.runs[int(i)] = _Run(scene, self._planner_for(int(i)))
+            run = self.runs[int(i)] = ScriptedRun(scene, self._planner_for(int(i)), done_note="plan_done",
+                                                   failure_note="primitive_failure")
             run.info = {"planner": self.planner}
             try:
-                run.steps = tuple(self.plan_for(episode))
-                run.info["plan"] = quote(run.steps)
-                check_plan(run.steps, self.objects)
-                run.gen = execute(scene, run.planner, run.steps)
+                steps = tuple(self.plan_for(episode))
+                run.info["plan"] = quote(steps)
+                check_plan(steps, self.objects)
+                run.motion = execute(scene, run.planner, steps)
             except Exception as exc:  # noqa: BLE001  (this rollout's failure, recorded with the plan)
                 run.error = exc
                 run.info["plan_error"] = str(exc)
 
     def act(self, obs: dict, env_idx) -> list:
-        out = []
-        for b, i in enumerate(env_idx):
-            run = self.runs[int(i)]
-            if run.error is not None:
-                out.append(run.error)
-                continue
-            run.scene.update({"proprio": obs["proprio"][b],
-                              "object_poses": {k: v[b] for k, v in obs["object_poses"].items()}})
-            run.planner.observe(run.scene.qpos)
-            out.append(self._next(run))
-        return out
-
-    def _next(self, run: _Run) -> np.ndarray:
-        if run.gen is not None:
-            try:
-                chunk = next(run.gen)
-                run.gripper = float(chunk[-1, 7])
-                return chunk
-            except StopIteration:
-                run.gen, run.info["plan_done"] = None, True
-            except OracleFailure as exc:
-                run.gen, run.info["primitive_failure"] = None, str(exc)
-        return np.hstack([run.scene.qpos[:7], run.gripper]).astype(np.float32)[None]
+        return [self.runs[int(i)].chunk(obs, b) for b, i in enumerate(env_idx)]
 
     def episode_info(self, env_idx) -> list[dict]:
         return [dict(self.runs[int(i)].info) if int(i) in self.runs else {} for i in env_idx]

@@ -84,6 +84,42 @@ class Scene:
         return float(self.qpos[7] + self.qpos[8])
 
 
+@dataclass
+class ScriptedRun:
+    """One sub-env's scripted episode: its scene view, its planner, the motion (a generator of chunks
+    planned from the scene), the gripper it last commanded and the records' notes on it.
+
+    `done_note` / `failure_note` name the `info` keys set when the motion is spent or fails.
+    """
+
+    scene: Scene
+    planner: object
+    motion: Iterator | None = None
+    error: BaseException | None = None
+    gripper: float = 1.0
+    info: dict = field(default_factory=dict)
+    done_note: str = "motion_done"
+    failure_note: str = "motion_failure"
+
+    def chunk(self, obs: dict, b: int) -> np.ndarray | BaseException:
+        """The next chunk from row `b` of a batched observation; once the motion is spent or failed, one
+        step holding the arm where it is; the episode's error (its `policy_error`) when it has one."""
+        if self.error is not None:
+            return self.error
+        self.scene.update({"proprio": obs["proprio"][b], "object_poses": {k: v[b] for k, v in obs["object_poses"].items()}})
+        self.planner.observe(self.scene.qpos)
+        if self.motion is not None:
+            try:
+                chunk = next(self.motion)
+                self.gripper = float(chunk[-1, 7])
+                return chunk
+            except StopIteration:
+                self.motion, self.info[self.done_note] = None, True
+            except OracleFailure as exc:
+                self.motion, self.info[self.failure_note] = None, str(exc)
+        return np.hstack([self.scene.qpos[:7], self.gripper]).astype(np.float32)[None]
+
+
 def grasps_for(scene: Scene, name: str) -> tuple[list[Grasp], float]:
     """Top-down grasp candidates on object `name` by what it is, and the gripper's pre-shape."""
     spec, pose = scene.specs[name], scene.poses[name]

@@ -10,28 +10,12 @@ that sub-env's first chunk the error, recorded as its `policy_error`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
-import numpy as np
-
-from baselines.seedo.primitives import Scene
+from baselines.seedo.primitives import Scene, ScriptedRun
 from baselines.video_watcher.motion import CUBE, MOTIONS
 from baselines.video_watcher.watch import watch
-from roboreel.oracles.base import OracleFailure
 from roboreel.oracles.planner import ObservedPlanner
 from roboreel.policies.base import EnvSpec, Episode, Policy
-
-
-@dataclass
-class _Episode:
-    """One sub-env's episode: its scene view, planner, what the video showed, and the motion."""
-
-    scene: Scene
-    planner: ObservedPlanner
-    motion: object = None
-    error: BaseException | None = None
-    gripper: float = 1.0
-    info: dict = field(default_factory=dict)
 
 
 class VideoWatcherPolicy(Policy):
@@ -46,7 +30,7 @@ class VideoWatcherPolicy(Policy):
 
     def __init__(self, demo_cameras: Sequence[str] = ("left", "right")):
         self.demo_cameras = tuple(demo_cameras)
-        self.episodes: dict[int, _Episode] = {}
+        self.episodes: dict[int, ScriptedRun] = {}
         self._planners: dict[int, ObservedPlanner] = {}
 
     def setup(self, spec: EnvSpec) -> None:
@@ -64,7 +48,7 @@ class VideoWatcherPolicy(Policy):
     def reset(self, episodes: Sequence[Episode], env_idx) -> None:
         for episode, i in zip(episodes, env_idx, strict=True):
             scene = Scene(self.objects)
-            run = self.episodes[int(i)] = _Episode(scene, self._planner_for(int(i)))
+            run = self.episodes[int(i)] = ScriptedRun(scene, self._planner_for(int(i)))
             if episode.demo is None:
                 run.info = {"saw": "no demo"}
                 continue
@@ -78,30 +62,7 @@ class VideoWatcherPolicy(Policy):
                 run.motion = MOTIONS[sighting.verdict](scene, run.planner)  # starts at the first act
 
     def act(self, obs: dict, env_idx) -> list:
-        out = []
-        for b, i in enumerate(env_idx):
-            run = self.episodes[int(i)]
-            if run.error is not None:
-                out.append(run.error)
-                continue
-            run.scene.update({"proprio": obs["proprio"][b],
-                              "object_poses": {k: v[b] for k, v in obs["object_poses"].items()}})
-            run.planner.observe(run.scene.qpos)
-            out.append(self._next(run))
-        return out
-
-    def _next(self, run: _Episode) -> np.ndarray:
-        """The motion's next chunk, or (spent, failed, none) one step holding the arm where it is."""
-        if run.motion is not None:
-            try:
-                chunk = next(run.motion)
-                run.gripper = float(chunk[-1, 7])
-                return chunk
-            except StopIteration:
-                run.motion, run.info["motion_done"] = None, True
-            except OracleFailure as exc:
-                run.motion, run.info["motion_failure"] = None, str(exc)
-        return np.hstack([run.scene.qpos[:7], run.gripper]).astype(np.float32)[None]
+        return [self.episodes[int(i)].chunk(obs, b) for b, i in enumerate(env_idx)]
 
     def episode_info(self, env_idx) -> list[dict]:
         return [dict(self.episodes[int(i)].info) if int(i) in self.episodes else {} for i in env_idx]

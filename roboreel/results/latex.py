@@ -36,6 +36,7 @@ FAMILY_TITLES = {
     "explicit": ("Explicit", "Representation"),
     "implicit": ("Implicit", "Representation"),
     "pose_defined": ("Pose", "Defined"),
+    "scripted": ("Scripted",),
     "reference": ("Reference",),
 }
 SETTING_TITLES = {"clean": "Without distractors", "distract": "With distractors"}

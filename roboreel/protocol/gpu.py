@@ -150,7 +150,7 @@ class GPUEnvs:
         self.u = self.env.unwrapped
         self._obs, self._info = None, {}
         self._final: dict[int, tuple[bool, dict]] = {}
-        self._judged: dict[int, dict[str, bool]] = {}  # sub-env -> task -> its strict criterion as the rollout ended
+        self._judged: dict[int, dict[str, bool]] = {}  # sub-env -> task -> its success as the rollout ended
         self._held = np.zeros((self.num_envs, ACTION_DIM), dtype=np.float32)  # a masked sub-env holds its last action
 
     def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
@@ -262,7 +262,7 @@ class GPUEnvs:
         return self._final.get(i, (False, {}))[1]
 
     def shown_task_success(self, i: int, task: str) -> bool | None:
-        """`task`'s strict criterion on sub-env i's state as its rollout ended (None: not judged here)."""
+        """`task`'s success (the run's criterion) on sub-env i's state as its rollout ended (None: not judged here)."""
         return self._judged.get(i, {}).get(task)
 
     def final_state_sha256(self, i: int) -> str:

@@ -39,8 +39,8 @@ class RolloutRecord:
     Cell and plan: task, suite (the label), policy, family / order / preset (the row's
     place in a table), criterion, run, rollout, bank_entry, demo_id, demo_task (the task whose
     video was shown, when not its own), demo_mode (paired, shuffled, blank), demo_stand_in.
-    Outcome: success (at the episode's end), success_once, shown_task_success (the strict
-    criterion of the task whose video was shown, its own when paired, on the final state; None
+    Outcome: success (at the episode's end), success_once, shown_task_success (the success,
+    under the run's criterion, of the task whose video was shown, its own when paired, on the final state; None
     where the scene cannot judge it, no video or a blank one was shown, or the rollout errored),
     steps, seconds, failure_reason
     (one of `FAILURE_REASONS`), error, progress (the task's partial progress), policy_info

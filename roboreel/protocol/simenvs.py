@@ -179,7 +179,7 @@ class CPUEnvs:
         return progress_of(self._info[i])
 
     def shown_task_success(self, i: int, task: str) -> bool | None:
-        """`task`'s strict criterion on sub-env i's final state, or None where its scene cannot judge it."""
+        """`task`'s success (the run's criterion) on sub-env i's final state, or None where its scene cannot judge it."""
         u = self.envs[i].unwrapped
         if task not in u.judged_tasks():
             return None

@@ -190,8 +190,12 @@ def _cell_row(
 
 
 def _shown_rate(cell: pd.DataFrame) -> dict:
-    """{SHOWN: percent} of the cell's rollouts judged on their shown task, or {} where none was."""
-    judged = [bool(v) for v in cell[SHOWN] if v is not None] if SHOWN in cell else []
+    """{SHOWN: percent} of the cell's rollouts shown another task's video and judged on it, or {} where
+    none was (a paired rollout's shown task is its own: the rate would repeat the success column)."""
+    if SHOWN not in cell or "demo_mode" not in cell:
+        return {}
+    other = cell["demo_mode"] == "shuffled"  # a shuffled rollout is shown another task's video
+    judged = [bool(v) for v in cell.loc[other, SHOWN] if v is not None and not pd.isna(v)]
     return {SHOWN: 100.0 * sum(judged) / len(judged)} if judged else {}
 
 
@@ -380,8 +384,8 @@ def format_table_text(df: pd.DataFrame) -> str:
         lines.append("¶ not above its own shuffled-demo run on the same bank entries (the same test): "
                      "not shown to learn from the video")
     if SHOWN in frame and frame[SHOWN].notna().any():
-        lines.append("[shown X]: X % of the rollouts did the task their video showed (its strict criterion on "
-                     "the final state; paired: the task itself), over those the scene could judge")
+        lines.append("[shown X]: X % of the rollouts shown another task's video did that task (its success under "
+                     "the run's criterion, on the final state), over those the scene could judge")
     for _, row in frame[frame["not_run"].notna()].iterrows():
         lines.append(f"-- not run: {row['display_name']} {row['task']}: {row['not_run']}")
     if frame["n_errors"].fillna(0).sum():

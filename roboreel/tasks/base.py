@@ -205,23 +205,23 @@ class RoboReelEnv(DistractorMixin, BaseEnv):
         """What strict adds to the paper's success (batched bool), from `info` and the state."""
         return torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
 
-    # The tasks whose strict criterion `judge` can read in this scene (a cube scene judges both cube tasks).
+    # The tasks whose success `judge` can read in this scene (a cube scene judges both cube tasks).
     JUDGED_TASKS: tuple[str, ...] = ()
 
     def judged_tasks(self) -> tuple[str, ...]:
-        """Every task whose strict criterion this env can judge on its state: its own, and `JUDGED_TASKS`."""
+        """Every task whose success this env can judge on its state: its own, and `JUDGED_TASKS`."""
         return tuple(dict.fromkeys((self.TASK_ID, *self.JUDGED_TASKS)))
 
     def judge(self, task: str, info: dict) -> torch.Tensor:
-        """Task `task`'s strict criterion on the current state (batched bool); `info` is this state's
-        (`get_info`). This task's own is its `success_strict`; an env sharing its scene with other
-        tasks (`JUDGED_TASKS`) judges theirs from the state too.
+        """Task `task`'s success on the current state under this env's criterion (`criterion`: paper or
+        strict), batched bool; `info` is this state's (`get_info`). This task's own is its `success`; an
+        env sharing its scene with other tasks (`JUDGED_TASKS`) judges theirs from the state too.
 
         Raises:
             KeyError: a task this scene cannot judge.
         """
         if task == self.TASK_ID:
-            return info["success_strict"]
+            return info["success"]
         raise KeyError(f"{self.TASK_ID}'s scene cannot judge {task!r}; it judges {', '.join(self.judged_tasks())}")
 
     def _on_episode_start(self) -> None:

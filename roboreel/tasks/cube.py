@@ -1,7 +1,7 @@
 """The cube on the table shared by pick_cube and push_cube (one scene, two goals).
 
 Both tasks start from the same scenes (the same seeds give the same cube, table and robot
-states), so either task's strict criterion can judge a rollout of the other: a policy
+states), so either task's success (under the run's criterion) can judge a rollout of the other: a policy
 shown the push video in the pick scene is judged by push's criterion too
 (`judge`, the record's `shown_task_success`). The env therefore holds both tasks'
 thresholds; each task's YAML names its own, the other's are the defaults here.
@@ -74,16 +74,21 @@ class CubeOnTableEnv(RoboReelEnv):
                 & criteria.face_down(self.cube) & on_table & ~self.agent.is_grasping(self.cube))
 
     def judge(self, task: str, info: dict) -> torch.Tensor:
-        """Either cube task's strict criterion on the current state, batched, whichever task this env is.
+        """Either cube task's success on the current state under this env's criterion, batched, whichever
+        task this env is.
 
         Computed from the state (the cube's pose, velocities and grasp; its xy displacement since
-        the episode started), so a task's own judgement is its `success_strict`; `info` is the
-        current state's (its `arm_speed` is read).
+        the episode started), so a task's own judgement is its `success`; `info` is the current
+        state's (its `arm_speed` is read under strict).
         """
-        arm_rest = info["arm_speed"] <= self.arm_rest_speed
         if task == "pick_cube":
-            return self.lift_reading()["success"] & arm_rest
-        if task == "push_cube":
+            paper, strict = self.lift_reading()["success"], None
+        elif task == "push_cube":
             displacement = self.shift("cube")
-            return (displacement >= self.push_distance) & self.push_strict(displacement) & arm_rest
-        return super().judge(task, info)
+            paper, strict = displacement >= self.push_distance, self.push_strict(displacement)
+        else:
+            return super().judge(task, info)
+        if self.criterion != "strict":
+            return paper
+        at_rest = info["arm_speed"] <= self.arm_rest_speed
+        return paper & at_rest if strict is None else paper & strict & at_rest

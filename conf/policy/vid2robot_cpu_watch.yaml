@@ -11,5 +11,5 @@ name: vid2robot_cpu_watch
 display_name: Vid2Robot (cpu preset, prompt-swap hinge)
 tasks: [pick_cube, push_cube]
 learner:
-  prompt_swap_weight: 1.0
+  prompt_swap_weight: 3.0         # attempt 2 (results/observation_check): 1.0 had not moved the hinge in 1,000 steps
   prompt_swap_margin: 0.5

@@ -13,6 +13,7 @@ over ``last.pt``: a process killed mid-write leaves the previous checkpoint inta
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import random
@@ -92,6 +93,14 @@ def _peek(path: str | Path) -> dict | None:
     path = Path(path).expanduser()
     if not path.is_file():
         return None
+    stat = path.stat()
+    return _peek_file(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=2)
+def _peek_file(path: str, mtime_ns: int, size: int) -> dict | None:
+    """`_peek` of one version of a file (its time and size in the key): a run reads its signature and its
+    tasks, and the file is unpickled once for both; a checkpoint written again is read again."""
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     except Exception:  # noqa: BLE001  (a torn or foreign file: `load` says so when the policy is built)

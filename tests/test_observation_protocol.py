@@ -142,6 +142,8 @@ def test_the_table_prints_the_shown_task_rate_beside_the_success_rate(shown_the_
     header = (shown_the_other / "ND-strict-shuffled/table.csv").read_text().splitlines()[0]
     assert ",mean,shown_task_success,sem," in header
     assert "[shown 0.0]" in format_table_text(table)
+    latex = (shown_the_other / "ND-strict-shuffled/table.tex").read_text()
+    assert latex.count(r"$\,[0.0]") == 2 and r"[$x$]: $x$\% of the rollouts shown another task's video" in latex
 
 
 def test_a_table_of_records_without_it_has_no_such_column(tmp_path):

@@ -23,6 +23,7 @@ import pandas as pd
 
 from roboreel.results.stats import round_1
 from roboreel.results.tables import (
+    SHOWN,
     STATUS_EVALUATED,
     STATUS_MISSING,
     STATUS_NA,
@@ -59,6 +60,8 @@ CHANCE_NOTE = (r"$^\S$ Not above the random policy on the same bank entries (one
                r"test on the discordant rollouts, $p \geq 0.05$).")
 SHUFFLED_NOTE = (r"$^\P$ Not above its own shuffled-demo run (each rollout shown another task's video) on the "
                  r"same bank entries (the same test): not shown to learn from the demonstration.")
+SHOWN_NOTE = (r"[$x$]: $x$\% of the rollouts shown another task's video did that task (its success under the run's "
+              "criterion, on the final state), over those the scene could judge.")
 _ESCAPED = frozenset("_&%#")
 _TEXT_ESCAPES = {"\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "%": r"\%", "#": r"\#",
                  "_": r"\_", "^": r"\^{}", "~": r"\~{}"}
@@ -120,7 +123,8 @@ def column_marks(block: pd.DataFrame) -> dict[tuple[str, str], str]:
 
 
 def cell_latex(row: pd.Series, mark: str | None = None) -> str:
-    """One cell: ``$98.3 \\pm 1.7$``, marked, with ``^{\\dagger}`` / ``^{\\ddagger}``.
+    """One cell: ``$98.3 \\pm 1.7$``, marked, with ``^{\\dagger}`` / ``^{\\ddagger}``, and for a shuffled
+    cell whose records judge the shown task, ``\\,[x]``: the percent that did it.
 
     Args:
         row: the cell's row of the table frame.
@@ -145,7 +149,9 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
     marks = ("" if row["complete"] else r"\dagger") + (r"\ddagger" if row["n_errors"] else "")
     marks += r"\S" if failed_test(row, "above_chance") else ""
     marks += r"\P" if failed_test(row, "above_shuffled") else ""
-    return f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
+    cell = f"${{{body}}}^{{{marks}}}$" if marks else f"${body}$"
+    shown = row.get(SHOWN)
+    return cell if shown is None or pd.isna(shown) else rf"{cell}\,[{shown:.1f}]"
 
 
 def _family_label(family: str, n_rows: int) -> str:
@@ -234,6 +240,8 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
         notes.append(CHANCE_NOTE)
     if (evaluated["above_shuffled"] == False).any():  # noqa: E712
         notes.append(SHUFFLED_NOTE)
+    if SHOWN in evaluated and evaluated[SHOWN].notna().any():
+        notes.append(SHOWN_NOTE)
     if evaluated["n_stand_in"].sum():
         notes.append(STAND_IN_NOTE)
     if evaluated["robot_visuals"].fillna("").str.contains("lowpoly").any():

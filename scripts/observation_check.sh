@@ -3,7 +3,9 @@
 # push_cube share their scenes), and only the video says which. Its records, curves, probes and
 # tables land in results/observation_check/. The data live in their own root at 64x64 (robot
 # front + hand, human videos front); the evaluation takes its sizes from the checkpoint.
-#   scripts/observation_check.sh [data|train|probe|eval|all]
+#   scripts/observation_check.sh [data|train|probe|eval|all|tiny]
+# tiny: the tiny UniSkill and vid_pi05_uniform rows on the same two tasks and check (no target;
+# UniSkill without its depth channel: the check's data are RGB).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -39,5 +41,21 @@ if [[ $STEP == all || $STEP == eval ]]; then    # 3. 3 x 20 strict on each task'
     eval.progress_bar=false data.root=$DATA
   $PY run.py -m suite=ND task=pick_cube,push_cube policy=random task.criterion=strict \
     'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/$POLICY \
+    eval.progress_bar=false data.root=$DATA
+fi
+if [[ $STEP == tiny ]]; then                    # 4. the tiny rows, trained on both tasks, through the same check
+  UNISKILL=(policy.net.isd.use_depth=false)
+  $PY train.py policy=uniskill_tiny suite=ND 'train.tasks=[pick_cube,push_cube]' logger=none train.threads=2 \
+    data.root=$DATA "${UNISKILL[@]}" train.overwrite=${OVERWRITE:-false}
+  $PY train.py policy=vid_pi05_uniform_tiny suite=ND 'train.tasks=[pick_cube,push_cube]' logger=none train.threads=2 \
+    data.root=$DATA train.overwrite=${OVERWRITE:-false}
+  for p in uniskill_tiny vid_pi05_uniform_tiny; do
+    extra=(); [[ $p == uniskill_tiny ]] && extra=("${UNISKILL[@]}")
+    $PY run.py -m suite=ND task=pick_cube,push_cube policy=$p task.criterion=strict eval.demo=paired,shuffled,blank \
+      'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/tiny \
+      eval.progress_bar=false data.root=$DATA "${extra[@]}"
+  done
+  $PY run.py -m suite=ND task=pick_cube,push_cube policy=random task.criterion=strict \
+    'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/tiny \
     eval.progress_bar=false data.root=$DATA
 fi

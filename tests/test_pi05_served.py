@@ -87,6 +87,16 @@ def test_server_failures_are_recorded_and_the_run_goes_on(compose, tmp_path):
         assert re.search(message, rec["error"], re.S), rec["error"]
 
 
+def test_the_key_is_read_from_the_variable_the_config_names_and_saved_nowhere(compose, tmp_path, monkeypatch):
+    monkeypatch.setenv("ROBOREEL_TEST_KEY", "sk-served")
+    extra = ("eval.rollouts=1", "task.max_episode_steps=3", "policy.server.api_key_env=ROBOREEL_TEST_KEY")
+    with FakeOpenpiServer(Replay([np.zeros((3, 8))])) as srv:
+        _served_run(compose, tmp_path, srv.uri, *extra)
+    assert srv.authorization == ["Api-Key sk-served"]
+    saved = [p for p in tmp_path.rglob("*") if p.is_file() and "sk-served" in p.read_text(errors="ignore")]
+    assert saved == []
+
+
 def _policy(name, compose, **overrides):
     from hydra.utils import instantiate
 

@@ -12,7 +12,7 @@ One policy config, two back ends (`policy.backend`):
 from __future__ import annotations
 
 BACKENDS = ("torch", "openpi")
-SERVED_ONLY = ("uri", "api_key", "connect_timeout_s", "timeout_s", "obs_keys", "image_size", "state")
+SERVED_ONLY = ("uri", "api_key_env", "connect_timeout_s", "timeout_s", "obs_keys", "image_size", "state")
 TORCH_ONLY = ("checkpoint", "condition", "allow_visual_mismatch")
 
 

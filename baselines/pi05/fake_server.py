@@ -81,6 +81,7 @@ class FakeOpenpiServer:
         self.responder, self.lifetime_s = responder, lifetime_s
         self.metadata = metadata if metadata is not None else {"policy": "fake-pi05"}
         self.requests = 0
+        self.authorization: list[str | None] = []  # each connection's Authorization header
 
     def __enter__(self) -> FakeOpenpiServer:
         from websockets.sync.server import serve
@@ -101,6 +102,7 @@ class FakeOpenpiServer:
         from openpi_client import msgpack_numpy
         from websockets.exceptions import ConnectionClosed
 
+        self.authorization.append(ws.request.headers.get("Authorization"))
         packer = msgpack_numpy.Packer()
         ws.send(packer.pack(self.metadata))
         while True:

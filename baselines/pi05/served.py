@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 
 import numpy as np
 
@@ -66,7 +67,8 @@ def openpi_client(uri: str, api_key: str | None, connect_timeout_s: float, timeo
 class ServedPi05Policy(Policy):
     """Args:
         uri: the server, ``ws://host:port`` (openpi's default port is 8000).
-        api_key: sent as ``Authorization: Api-Key ...`` when given.
+        api_key_env: the environment variable whose value, when set, is sent as
+            ``Authorization: Api-Key ...`` (read at connecting, so the key is in no config file).
         connect_timeout_s, timeout_s: limits on connecting and on each answer.
         cameras: the robot cameras sent, in `obs_keys.images` order of their values.
         obs_keys: the observation's key names (see `DEFAULT_KEYS`); a null key is not sent.
@@ -81,12 +83,12 @@ class ServedPi05Policy(Policy):
     observations = ("proprio", "images")
     watches = staticmethod(watches)  # the config's rule (inputs.watches), told before it is built
 
-    def __init__(self, uri: str = "ws://localhost:8000", api_key: str | None = None,
+    def __init__(self, uri: str = "ws://localhost:8000", api_key_env: str | None = "OPENPI_API_KEY",
                  connect_timeout_s: float = 10.0, timeout_s: float = 30.0,
                  obs_keys: dict | None = None, image_size=(224, 224), state=("qpos",),
                  prompt: Prompt | None = None, demo: DemoFrames | None = None,
                  execute_steps: int | None = None, name: str = "pi05"):
-        self.uri, self.api_key, self.name = uri, api_key, name
+        self.uri, self.api_key_env, self.name = uri, api_key_env, name
         self.connect_timeout_s, self.timeout_s = float(connect_timeout_s), float(timeout_s)
         self.keys = {**DEFAULT_KEYS, **dict(obs_keys or {})}
         self.keys["images"] = dict(self.keys["images"] or {})
@@ -109,10 +111,11 @@ class ServedPi05Policy(Policy):
     def client(self):
         if self._client is None:
             try:
-                self._client = openpi_client(self.uri, self.api_key, self.connect_timeout_s, self.timeout_s)
+                key = os.environ.get(self.api_key_env) if self.api_key_env else None
+                self._client = openpi_client(self.uri, key, self.connect_timeout_s, self.timeout_s)
             except Exception as e:  # noqa: BLE001  (refused, timed out, not an openpi server)
                 raise ServedPolicyError(f"policy server {self.uri} unreachable ({type(e).__name__}: {e}); "
-                                        "start it (openpi: scripts/serve_policy.py) or set policy.model.uri, then "
+                                        "start it (openpi: scripts/serve_policy.py) or set policy.server.uri, then "
                                         "eval.retry_errors=true runs these rollouts again") from None
             self.metadata = self._client.get_server_metadata()
         return self._client
@@ -146,7 +149,7 @@ class ServedPi05Policy(Policy):
         except Exception as e:  # noqa: BLE001  (closed socket, timeout, bad frame: reconnect next call)
             self.drop()
             raise ServedPolicyError(f"policy server {self.uri}: {type(e).__name__}: {e} "
-                                    f"(timeout policy.model.timeout_s={self.timeout_s:g})") from None
+                                    f"(timeout policy.server.timeout_s={self.timeout_s:g})") from None
         actions = np.asarray(reply.get("actions") if isinstance(reply, dict) else None, dtype=np.float32)
         if actions.ndim != 2 or actions.shape[1] != ACTION_DIM or not len(actions):
             self.drop()  # a server answering for another robot: ask afresh next time

@@ -33,7 +33,7 @@ net:
   grad_checkpointing: false  # true: the Gemma MLP blocks are recomputed in the backward pass (less memory)
 server:
   uri: ${oc.env:OPENPI_URI,ws://localhost:8000}
-  api_key: null
+  api_key_env: OPENPI_API_KEY   # the variable holding the key (none: no key); never the key itself, which Hydra would save
   connect_timeout_s: 10
   timeout_s: 30              # per answer; a slower server is a recorded policy_error, never a hang
 learner:
@@ -61,7 +61,7 @@ model:
   allow_visual_mismatch: ${policy.allow_visual_mismatch}
   # openpi back end
   uri: ${policy.server.uri}
-  api_key: ${policy.server.api_key}
+  api_key_env: ${policy.server.api_key_env}
   connect_timeout_s: ${policy.server.connect_timeout_s}
   timeout_s: ${policy.server.timeout_s}
   image_size: [224, 224]

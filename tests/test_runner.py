@@ -87,6 +87,19 @@ def test_same_config_resumes_without_redoing(compose, tmp_path):
     assert text.startswith(first) and len(text.splitlines()) == 3
 
 
+def test_a_garbage_line_is_named_on_resume_and_its_rollout_runs_again(compose, tmp_path, caplog):
+    base = (*FAST, "policy=zero", "task.max_episode_steps=10", f"results_dir={tmp_path}", "eval.rollouts=3")
+    roboreel.run(compose(*base))
+    path = tmp_path / "PD-clean/zero/pick_cube/run0.jsonl"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text(lines[0] + "{garbage\n" + lines[2])  # rollout 1's record lost to a bad write
+    with caplog.at_level("WARNING", logger="roboreel"):
+        roboreel.run(compose(*base))
+    assert f"{path}:2: skipping a line that is not a record" in caplog.text
+    kept = path.read_text().splitlines()
+    assert kept[1] == "{garbage" and sorted(json.loads(x)["rollout"] for i, x in enumerate(kept) if i != 1) == [0, 1, 2]
+
+
 def test_errored_rollouts_run_again_only_when_asked_and_their_records_are_kept(compose, tmp_path):
     """A resumed run keeps an errored rollout (a record like any other); `eval.retry_errors=true`
     runs it again once the cause is gone (the flag file: a server that was down), and keeps the

@@ -118,14 +118,17 @@ class ConfigMismatchError(RuntimeError):
 
 
 def read_run_file(path: Path) -> list[RolloutRecord]:
-    """Every complete record of a run file (the torn last line of a killed job is skipped)."""
+    """Every complete record of a run file. The torn last line of a killed job is skipped; any other
+    line that is not a record is skipped with a warning naming it (its rollout runs again on resume)."""
     out = []
-    with open(path, encoding="utf-8") as fh:
-        for line in fh:
-            try:
-                out.append(RolloutRecord.from_json(line))
-            except json.JSONDecodeError:
-                continue
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    for number, line in enumerate(lines, start=1):
+        try:
+            out.append(RolloutRecord.from_json(line))
+        except json.JSONDecodeError:
+            if number < len(lines) and line.strip():
+                log.warning("%s:%d: skipping a line that is not a record (not JSON); its rollout, if it was "
+                            "one, runs again", path, number)
     return out
 
 

@@ -14,7 +14,6 @@ down to `lr` x `final_lr_ratio`, EMA 0.999.
 
 from __future__ import annotations
 
-import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,6 +23,7 @@ from baselines.pi05.inputs import DemoFrames, Prompt
 from baselines.pi05.net import Pi05Net
 from baselines.pi05.tokenizer import build_word_tokenizer
 from roboreel.collect.lerobot_export import task_description
+from roboreel.training.schedules import warmup_cosine
 
 
 class Pi05Learner:
@@ -105,14 +105,7 @@ class Pi05Learner:
     def optimizer(self, model: Pi05Net, steps: int):
         opt = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=self.lr,
                                 betas=(0.9, 0.95), eps=1e-8, weight_decay=self.wd)
-        warm, final = max(1, self.warmup), self.final
-
-        def factor(s: int) -> float:
-            if s < warm:
-                return (s + 1) / warm
-            progress = min(1.0, (s - warm) / max(1, steps - warm))
-            return final + (1 - final) * 0.5 * (1 + math.cos(math.pi * progress))
-
+        factor = warmup_cosine(max(1, self.warmup), steps, 1.0, self.final)  # a factor of 1 down to `final`
         return opt, torch.optim.lr_scheduler.LambdaLR(opt, factor)
 
     def loss(self, model: Pi05Net, batch: dict) -> tuple[torch.Tensor, dict]:

@@ -16,7 +16,7 @@ import torch.nn.functional as F
 from baselines.point_policy.data import KeypointSet
 from baselines.point_policy.geometry import NUM_POINTS
 from baselines.point_policy.model import PointGPT
-from baselines.vid2robot.learner import warmup_cosine
+from roboreel.training.schedules import warmup_cosine
 
 
 class PointPolicyLearner:

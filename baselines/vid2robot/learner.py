@@ -18,13 +18,12 @@ scene and its own first motions tell the task on all but the first steps (issue 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
 from baselines.vid2robot.model import Vid2RobotNet
+from roboreel.training.schedules import warmup_cosine
 
 
 def discretize(actions: torch.Tensor, low: torch.Tensor, high: torch.Tensor, bins: int) -> torch.Tensor:
@@ -63,16 +62,6 @@ def sigmoid_loss(a: torch.Tensor, b: torch.Tensor, positive: torch.Tensor, scale
     logits = F.normalize(a, dim=-1) @ F.normalize(b, dim=-1).T * scale.exp() + bias
     labels = positive.float() * 2 - 1
     return -F.logsigmoid(labels * logits).mean()
-
-
-def warmup_cosine(warmup: int, steps: int, lr: float, min_lr: float):
-    def factor(step: int) -> float:
-        if step < warmup:
-            return (step + 1) / warmup
-        progress = min(1.0, (step - warmup) / max(1, steps - warmup))
-        return (min_lr + (lr - min_lr) * 0.5 * (1 + math.cos(math.pi * progress))) / lr
-
-    return factor
 
 
 def load_pretrained_vit(model: Vid2RobotNet, path: str) -> str:

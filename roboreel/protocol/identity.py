@@ -119,7 +119,6 @@ def horizon(cfg: DictConfig) -> int:
     return int(steps)
 
 
-DEMO_MODES = ("paired", "shuffled", "blank")
 # Words a label may carry after its suite (and PD's setting): how the run was judged and
 # what video it showed. `ND-strict-shuffled` is its own table, never averaged with ND.
 LABEL_MODIFIERS = ("strict", "shuffled", "blank")

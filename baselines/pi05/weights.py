@@ -25,6 +25,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from baselines.pi05 import openpi_weights
+from baselines.pi05.errors import WeightsError
+
 MANIFESTS = Path(__file__).parent / "manifests"
 RENAMES = [
     (r"^model\.", "flow."),
@@ -35,10 +38,6 @@ RENAMES = [
 ]
 DROPPED = (re.compile(r"^model\.paligemma_with_expert\.gemma_expert\.lm_head\."),)
 FRESH = (re.compile(r"^flow\.demo_encoder\."),)  # ours only: initialised here
-
-
-class WeightsError(ValueError):
-    """A checkpoint does not fit the model; the message lists the first offending keys."""
 
 
 def manifest(name: str = "lerobot_pi05_base") -> dict[str, list[int]]:
@@ -80,16 +79,12 @@ def check(checkpoint: dict[str, list[int]], model: dict[str, list[int]]) -> dict
 
 def has_weights(folder: str | Path) -> bool:
     """Whether `folder` holds a pi0.5 checkpoint either loader reads (else it may hold a tokenizer only)."""
-    from baselines.pi05.openpi_weights import params_dir
-
-    return (Path(folder).expanduser() / "model.safetensors").is_file() or params_dir(folder) is not None
+    return (Path(folder).expanduser() / "model.safetensors").is_file() or openpi_weights.params_dir(folder) is not None
 
 
 def load_pretrained(net: torch.nn.Module, folder: str | Path) -> str:
     """Load LeRobot's pi0.5 (``folder/model.safetensors``) or openpi's (``folder/params``, orbax)
     into `net`; returns the weights note."""
-    from baselines.pi05 import openpi_weights
-
     folder = Path(folder).expanduser()
     path, params = folder / "model.safetensors", openpi_weights.params_dir(folder)
     if path.is_file():

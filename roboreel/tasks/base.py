@@ -25,15 +25,12 @@ from roboreel.registry import Registry
 from roboreel.tasks import criteria
 from roboreel.tasks.cameras import camera_specs, look_at_matrix
 from roboreel.tasks.distractors import DistractorMixin
+from roboreel.tasks.errors import LayoutError
 from roboreel.tasks.robot import held_contacts  # importing it registers the roboreel Panda agents
 
 TASKS: Registry[type] = Registry(
     "task", hint="Add one with a file in roboreel/tasks/ and a conf/task/<id>.yaml."
 )
-
-class LayoutError(RuntimeError):
-    """No collision-free layout was found for this seed: the seed is skipped, never used."""
-
 
 ROBOT_BASE = (-0.615, 0.0, 0.0)
 REST_QPOS = np.array([0.0, np.pi / 8, 0.0, -np.pi * 5 / 8, 0.0, np.pi * 3 / 4, np.pi / 4, 0.04, 0.04])

@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 import sapien
 
+from roboreel.tasks.errors import LayoutError
+
 # Bumped by hand whenever the placement rule changes: distracted banks record it, and a
 # bank made under another version is stale (clean banks are untouched by a bump).
 DISTRACTOR_VERSION = 2
@@ -134,8 +136,6 @@ class DistractorMixin:
                 if all(np.linalg.norm(xy - c) >= max(self.distractor_clearance, rc + r + 0.02) for c, rc in taken):
                     break
             else:
-                from roboreel.tasks.base import LayoutError
-
                 raise LayoutError(f"no place for distractor {built.spec.name} with the required clearance")
             yaw = rng.uniform(-np.pi, np.pi)
             q = _yaw_quat(yaw, built.spec.upright_q)

@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from roboreel.seeds import BANK_SEED_START, in_range
-from roboreel.training.data import (
+from roboreel.training.episodes import (
     LeakageError,
     RobotEpisode,
     TrainingDataError,
-    _cached,
+    cached_array,
     resize_images,
 )
 
@@ -93,7 +93,7 @@ def read_episode(dataset, index: int, cameras, size: tuple[int, int], cache: Pat
         video = item[f"observation.images.{cam}"][:length]  # (T, 3, H, W) in [0, 1]
         return resize_images((video.permute(0, 2, 3, 1).clamp(0, 1) * 255).round().byte().numpy(), size)
 
-    frames = {cam: _cached(cache / f"episode_{index:06d}-{cam}-{h}x{w}.npy", lambda c=cam: decode(c))
+    frames = {cam: cached_array(cache / f"episode_{index:06d}-{cam}-{h}x{w}.npy", lambda c=cam: decode(c))
               for cam in cameras}
     actions = torch.stack(list(rows[ACTION]))[:length - 1].numpy().astype(np.float32)
     proprio = torch.stack(list(rows[STATE])).numpy().astype(np.float32)

@@ -149,7 +149,7 @@ def checkpoint_mlps(flow: nn.Module) -> int:
 
 
 @functools.cache
-def flow_matching_class():
+def pi05_flow_matching_class():
     """`Pi05FlowMatching`, defined once, on first use (LeRobot's pi0 imports transformers)."""
     (base,) = _from_lerobot(PI0, ("PI0FlowMatching",), "pi0.5 (policy.backend=torch)")
     (make_time,) = _from_lerobot(PI0, ("create_sinusoidal_pos_embedding",), "pi0.5 (policy.backend=torch)")
@@ -240,7 +240,7 @@ def build_flow(size: Pi05Size, vocab: int, chunk: int, action_dim: int, num_step
     demo = DemoEncoder(feature_dim=width, pos_dim=pos_dim,
                        width=width, grid=grid, patches=patches) if video else None
     flow = FlowConfig(n_action_steps=chunk, max_action_dim=action_dim, num_steps=num_steps)
-    model = flow_matching_class()(flow, pwe, demo)
+    model = pi05_flow_matching_class()(flow, pwe, demo)
     if grad_checkpointing:
         checkpoint_mlps(model)
     return model

@@ -143,7 +143,7 @@ class WorkerPool:
                 kind, k, payload, _ = self._get(holding)
                 if kind == "failed":
                     held = holding.pop(k)
-                    raise WorkerFailed(f"worker {k} failed {_what(held)}: {payload}")
+                    raise WorkerFailed(f"worker {k} failed {_while_doing(held)}: {payload}")
                 if kind == "record":
                     _deliver(payload, sink)
                 del holding[k]
@@ -154,7 +154,7 @@ class WorkerPool:
         except WorkerDied as died:
             k, held, code = died.args
             self._drain(holding, k, sink)
-            raise WorkerDied(f"worker {k} (pid {self.procs[k].pid}) ended with exit code {code} {_what(held)}; "
+            raise WorkerDied(f"worker {k} (pid {self.procs[k].pid}) ended with exit code {code} {_while_doing(held)}; "
                              "the rollouts that finished are recorded. Re-run the same command to resume "
                              "(eval.executor=serial runs without workers).") from None
         except BaseException:
@@ -191,7 +191,7 @@ def _deliver(payload: tuple, sink) -> None:
     sink(RolloutRecord.from_json(line), clip)
 
 
-def _what(held) -> str:
+def _while_doing(held) -> str:
     if isinstance(held, RolloutSpec):
         return f"while running rollout {held.rollout} (bank entry {held.bank_entry})"
     return "while building its env and policy"

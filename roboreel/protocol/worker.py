@@ -202,6 +202,6 @@ class RolloutWorker:
         return self.recorder.take(rollout) if self.recorder is not None else None
 
     def close(self) -> None:
-        for thing in (getattr(self, "policy", None), getattr(self, "envs", None)):
-            if thing is not None:
-                thing.close()
+        for part in (getattr(self, "policy", None), getattr(self, "envs", None)):
+            if part is not None:
+                part.close()

@@ -152,7 +152,8 @@ def _check_cell(cell: pd.DataFrame) -> None:
                               "with the cell's config, or move them to another results folder")
 
 
-def _one(cell: pd.DataFrame, column: str) -> str | None:
+def _joined_values(cell: pd.DataFrame, column: str) -> str | None:
+    """The distinct values of `column` over a cell's rollouts, joined (None when it has none)."""
     values = sorted({str(v) for v in cell[column] if v is not None})
     return ",".join(values) if values else None
 
@@ -181,10 +182,10 @@ def _cell_row(
     row["incomplete"] = stats.incomplete if not cell.empty else ""
     row["n_stand_in"] = int(cell["demo_stand_in"].map(lambda v: v is True).sum())
     row["robot_visuals"] = ",".join(visuals)
-    row["preset"] = _one(cell, "preset")
-    row["weights"] = _one(cell, "weights")
-    row["criterion"], row["demo_mode"] = _one(cell, "criterion"), _one(cell, "demo_mode")
-    row["reused_from"] = _one(cell, "reused_from") if "reused_from" in cell else None
+    row["preset"] = _joined_values(cell, "preset")
+    row["weights"] = _joined_values(cell, "weights")
+    row["criterion"], row["demo_mode"] = _joined_values(cell, "criterion"), _joined_values(cell, "demo_mode")
+    row["reused_from"] = _joined_values(cell, "reused_from") if "reused_from" in cell else None
     row.update(_shown_rate(cell))
     return row
 
@@ -254,7 +255,7 @@ def build_table_frame(
         twin = ablations[ablations["label"] == label + SHUFFLED]
         for name in _policy_names(results_dir / label, in_label):
             of_policy, shuffled = in_label[in_label["policy"] == name], twin[twin["policy"] == name]
-            source = _one(of_policy, "reused_from") if "reused_from" in of_policy else None
+            source = _joined_values(of_policy, "reused_from") if "reused_from" in of_policy else None
             meta = _policy_meta(results_dir / (source or label), name, conf_dirs, of_policy)
             for task in tasks:
                 cell = of_policy[of_policy["task"] == task]

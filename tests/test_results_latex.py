@@ -181,7 +181,7 @@ def test_table_tex_has_the_paper_shape(nd_results):
     assert r"\begin{tabular}{c|c|cc}" in tex
     assert r"Model Family & Model & \makecell{Bowl in\\Plate} & \makecell{Close\\Drawer} \\" in tex
     explicit = r"\multirow{2}{*}{\makecell{\textbf{Explicit}\\\textbf{Representation}}}"
-    implicit = r"\multirow{1}{*}{\makecell{\textbf{Implicit}\\\textbf{Representation}}}"
+    implicit = r"\multirow{1}{*}{\makecell{\textbf{Implicit Representation}}}"  # one row: one line
     reference = r"\multirow{1}{*}{\makecell{\textbf{Reference}}}"
     positions = [tex.index(s) for s in (explicit, "SeeDo", "VLM +", implicit, reference)]
     assert positions == sorted(positions)
@@ -207,6 +207,26 @@ def test_table_tex_cells_and_footnotes(nd_results):
     assert r"$^\ddagger$ 60 rollouts ended in an error" in tex
     assert "stand-in demonstrations, not the real human videos." in tex
     assert "Robot rendered with its collision meshes as visuals." in tex
+
+
+def test_a_reason_shared_by_cells_is_said_once(tmp_path):
+    root = tmp_path / "results"
+    for name, order in (("vid2robot", 0), ("uniskill", 1)):
+        _write_policy(root, "ND", name, "implicit", order, None, name.title())
+        for task in ("bowl_in_plate", "close_drawer", "pick_cube"):
+            _cell(root, "ND", name, task, [1], n=2)  # a smoke run: one run of 2 rollouts
+    aggregate_results(root, charts=False, conf_dirs=[root / "no-conf"])
+    tex = (root / "ND" / "table.tex").read_text()
+    assert tex.count("run 1 missing") == 1 and "every cell, run 1 missing; run 2 missing; run 0 has 2 of 20 rollouts." in tex
+    for name in ("uniskill", "vid2robot"):  # now complete on pick_cube
+        shutil.rmtree(root / "ND" / name / "pick_cube")
+        _cell(root, "ND", name, "pick_cube", [1, 1, 1])
+    aggregate_results(root, charts=False, conf_dirs=[root / "no-conf"])
+    tex = (root / "ND" / "table.tex").read_text()
+    assert (r"Vid2Robot on bowl\_in\_plate, close\_drawer; Uniskill on bowl\_in\_plate, close\_drawer: run 1 missing"
+            in tex)
+    header = (root / "ND" / "table.csv").read_text().splitlines()[0].split(",")
+    assert header[header.index("expected_runs") + 1] == "expected_rollouts"
 
 
 def test_a_preset_note_only_for_rows_that_have_one(tmp_path):

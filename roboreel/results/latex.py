@@ -156,6 +156,8 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
 
 def _family_label(family: str, n_rows: int) -> str:
     words = FAMILY_TITLES.get(family) or tuple(family.replace("_", " ").title().split())
+    if n_rows < len(words):  # a title of more lines than its rows would run into the next row
+        words = (" ".join(words),)
     cell = r"\\".join(rf"\textbf{{{escape_latex(w)}}}" for w in words)
     return rf"\multirow{{{n_rows}}}{{*}}{{\makecell{{{cell}}}}}"
 
@@ -220,13 +222,9 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
     notes = []
     if not evaluated["complete"].all():
         runs = int(frame["expected_runs"].iloc[0])
-        why = "; ".join(
-            f"{escape_latex(str(r['display_name']))} on {escape_latex(str(r['task']))}: {r['incomplete']}"
-            for _, r in evaluated[~evaluated["complete"].astype(bool)].iterrows()
-        )
         notes.append(
             rf"$^\dagger$ Incomplete (not exactly {runs} runs of their full rollouts; mean and SEM are over "
-            f"the expected runs found): {why}."
+            f"the expected runs found): {_incomplete_reasons(evaluated)}."
         )
     if evaluated["sem"].isna().any():
         notes.append("A cell with a single run shows no SEM.")
@@ -250,6 +248,24 @@ def _footnotes(frame: pd.DataFrame) -> list[str]:
     notes += _reused_notes(evaluated)
     notes += _not_run_notes(frame)
     return notes
+
+
+def _incomplete_reasons(evaluated: pd.DataFrame) -> str:
+    """Each reason once, with the cells it holds for: "every cell" where it holds for all of them,
+    a row's name alone where it holds for all of that row's cells."""
+    missing = evaluated[~evaluated["complete"].astype(bool)]
+    parts = []
+    for reason, cells in missing.groupby("incomplete", sort=False):
+        if len(cells) == len(evaluated):
+            parts.append(f"every cell, {reason}")
+            continue
+        where = []
+        for name, row_cells in cells.groupby("display_name", sort=False):
+            whole_row = len(row_cells) == int((evaluated["display_name"] == name).sum())
+            tasks = "" if whole_row else " on " + ", ".join(escape_latex(str(t)) for t in row_cells["task"])
+            where.append(escape_latex(str(name)) + tasks)
+        parts.append(f"{'; '.join(where)}: {reason}")
+    return "; ".join(parts)
 
 
 def _not_run_notes(frame: pd.DataFrame) -> list[str]:

@@ -50,6 +50,7 @@ STAT_COLUMNS = (
     "n_errors",
     "n_runs",
     "expected_runs",
+    "expected_rollouts",
     "complete",
     "incomplete",
     "p_vs_random",
@@ -177,7 +178,8 @@ def _cell_row(
     }
     for name in ("mean", "sem", "wilson_low", "wilson_high", "n_rollouts", "n_success"):
         row[name] = getattr(stats, name)
-    row.update(n_errors=stats.n_errors, n_runs=stats.n_runs, expected_runs=expected_runs)
+    row.update(n_errors=stats.n_errors, n_runs=stats.n_runs, expected_runs=expected_runs,
+               expected_rollouts=expected_rollouts)  # `complete` is against both
     row["complete"] = stats.complete
     row["incomplete"] = stats.incomplete if not cell.empty else ""
     row["n_stand_in"] = int(cell["demo_stand_in"].map(lambda v: v is True).sum())

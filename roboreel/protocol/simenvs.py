@@ -1,10 +1,8 @@
 """The executor's view of the simulation: B sub-envs restored, observed and stepped together.
 
-`CPUEnvs` holds B ManiSkill CPU envs (B = 1 in the serial and workers executors) and
-steps only the sub-envs still in an episode. `GPUEnvs` (in `roboreel.protocol.gpu`) is
-one ManiSkill env with `num_envs = B` on the GPU simulation. Both give the rollout loop
-the same calls: `restore`, `observe`, `step`, `final_success`, `progress`,
-`shown_task_success`, `final_state_sha256`.
+`SimEnvs` is the contract. `CPUEnvs` holds B ManiSkill CPU envs (B = 1 in the serial and
+workers executors) and steps only the sub-envs still in an episode. `GPUEnvs` (in
+`roboreel.protocol.gpu`) is one ManiSkill env with `num_envs = B` on the GPU simulation.
 Observations are assembled only as the policy declares them (`Policy.observations`), and
 with `sensors_on_demand` envs (`eval.camera_render=on_demand`) a sub-env's cameras are
 rendered only when `observe` or `views` reads them at a state, once: a step leaves them out.
@@ -14,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -77,6 +76,53 @@ def object_poses(env, i: int = 0) -> dict[str, np.ndarray]:
         entity = getattr(built.entity, "root", built.entity)
         out[key] = entity.pose.raw_pose[i].detach().cpu().numpy().astype(np.float32)
     return out
+
+
+@runtime_checkable
+class SimEnvs(Protocol):
+    """What the rollout loop, the worker and the video writer call on B sub-envs (`CPUEnvs`,
+    `GPUEnvs`; tests/test_contracts.py checks both). `i` is a sub-env's index; `env_idx` several.
+    A class may add ``step_one(i, action)``: the loop's fast path when one sub-env runs alone."""
+
+    num_envs: int
+    cameras: tuple[str, ...]
+    sim_backend: str  # ManiSkill's backend, recorded with every rollout
+
+    def spec(self, task: str, max_episode_steps: int) -> EnvSpec:
+        """What the policy is told at `setup`."""
+
+    def unwrapped(self, i: int):
+        """Sub-env i's ManiSkill env (a privileged policy's, the worker's checks)."""
+
+    def restore(self, env_idx: Sequence[int], entries: Sequence[BankEntry]) -> None:
+        """Put sub-envs `env_idx` in the start states of bank `entries`."""
+
+    def qpos_action(self, i: int) -> np.ndarray:
+        """The action that holds sub-env i's arm where it is, gripper open."""
+
+    def observe(self, env_idx: Sequence[int], wants: Sequence[str], prev_actions: np.ndarray) -> dict:
+        """The batched observation of `env_idx`, only the keys in `wants` (`Policy.observations`)."""
+
+    def views(self, env_idx: Sequence[int]) -> dict[str, np.ndarray]:
+        """What a rollout video films, view -> (B, H, W, 3) uint8."""
+
+    def step(self, actions: dict[int, np.ndarray]) -> dict:
+        """{i: (success, terminated, truncated) or the exception sub-env i raised}; others hold still."""
+
+    def final_success(self, i: int) -> bool:
+        """The task's success as sub-env i's rollout ended."""
+
+    def progress(self, i: int) -> dict:
+        """The partial progress the task reported for sub-env i, as plain JSON values."""
+
+    def shown_task_success(self, i: int, task: str) -> bool | None:
+        """`task`'s success on sub-env i's final state, or None where its scene cannot judge it."""
+
+    def final_state_sha256(self, i: int) -> str:
+        """A digest of sub-env i's final simulator state."""
+
+    def close(self) -> None:
+        """Release the envs."""
 
 
 class CPUEnvs:

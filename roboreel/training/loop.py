@@ -1,23 +1,10 @@
 """The one training loop every learned baseline uses (`python train.py policy=... suite=...`).
 
-A baseline brings a *learner* (`policy.learner`, built with `_target_`), which knows its
-model and losses; this loop owns everything else: the training set, seeding, the
-optimiser step, EMA, logging, and checkpoints that make a killed run resumable to the
-same losses (see `roboreel.training.checkpoint`).
-
-The learner contract:
-
-* ``cameras``, ``image_size`` (h, w), ``prompt_camera`` and optionally ``depth_cameras``:
-  what `TrainingSet.load` decodes;
-* ``build_model(stats, tasks) -> nn.Module`` (loads ``policy.pretrained`` itself);
-* ``batch(data, rng, batch_size) -> dict`` of numpy arrays (the only use of `rng`);
-* ``loss(model, batch) -> (scalar tensor, {name: float})``;
-* ``optimizer(model, steps) -> (torch optimiser, LR scheduler)``;
-* ``ema_power``: None, or the power of the EMA warm-up (LeRobot's diffusion schedule); or
-  ``ema_decay``: a constant EMA decay (openpi's);
-* ``model_args() -> dict``: what `build_model` needs again at evaluation;
-* optionally ``load_data(suite, tasks, data_root, demo_ids)``: a training set of its own (with
-  ``stats``, ``signature``, ``fingerprint``, ``summary()``), and ``per_task``: one model per task.
+A baseline brings a *learner* (`policy.learner`, built with `_target_`; its contract is
+`roboreel.training.learner.Learner`), which knows its model and losses; this loop owns
+everything else: the training set, seeding, the optimiser step, EMA, logging, and
+checkpoints that make a killed run resumable to the same losses (see
+`roboreel.training.checkpoint`).
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ from omegaconf import DictConfig  # noqa: E402
 
 import roboreel  # noqa: E402
 from roboreel.config import register_configs  # noqa: E402
+from roboreel.errors import hydra_entry  # noqa: E402
 
 register_configs()
 
@@ -23,4 +24,4 @@ def main(cfg: DictConfig) -> float:
 
 
 if __name__ == "__main__":
-    main()
+    hydra_entry(main)  # an expected error prints its message alone; a bug keeps its traceback

@@ -12,6 +12,7 @@ import hydra  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
 from roboreel.config import register_configs  # noqa: E402
+from roboreel.errors import hydra_entry  # noqa: E402
 
 register_configs()
 
@@ -24,4 +25,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    hydra_entry(main)  # an expected error prints its message alone; a bug keeps its traceback

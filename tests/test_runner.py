@@ -146,6 +146,34 @@ def test_a_missing_checkpoint_stops_the_run_before_any_demo_is_rendered(compose,
     assert not list(tmp_path.glob("data/**/*.*")) and not list(tmp_path.glob("results/**/*.jsonl"))
 
 
+def test_an_expected_error_reads_as_one_message_and_a_bug_keeps_its_traceback(tmp_path):
+    args = ("-m", "suite=ED", "policy=vid2robot", "task=pick_cube", f"checkpoints_dir={tmp_path / 'none'}",
+            f"results_dir={tmp_path / 'results'}")
+    done = run_py(*args)
+    assert done.returncode == 1 and "Traceback" not in done.stderr, done.stderr
+    assert "Error: no checkpoint at " in done.stderr and "train it with `python train.py policy=vid2robot" in done.stderr
+    full = run_py(*args, env={"HYDRA_FULL_ERROR": "1"})
+    assert full.returncode == 1 and "Traceback" in full.stderr and "CheckpointError" in full.stderr
+
+
+def test_hydra_entry_tells_an_expected_error_from_a_bug(capsys):
+    from roboreel.errors import hydra_entry
+    from roboreel.registry import Registry
+
+    def unknown_task():
+        Registry("task").get("pick_cub")
+
+    with pytest.raises(SystemExit) as stop:
+        hydra_entry(unknown_task)
+    assert stop.value.code == 1 and capsys.readouterr().err.startswith("Error: unknown task 'pick_cub'")
+
+    def bug():
+        raise ZeroDivisionError("a bug")
+
+    with pytest.raises(ZeroDivisionError):
+        hydra_entry(bug)
+
+
 def _bank_prefix(folder, n, start=0):
     """A copy of the shipped pick_cube-clean bank holding entries start .. start+n-1."""
     import numpy as np

@@ -1,4 +1,5 @@
-"""Dataclass schemas of every config group, registered in Hydra's ConfigStore.
+"""Dataclass schemas of every config group, registered in Hydra's ConfigStore, and `build`,
+which makes an object of a config node (everything is built through `_target_`).
 
 They make a typo fail at composition (`eval.rollout=3` is an error, not a silent new
 key). Free-form parts (a policy's model, a task's env kwargs and asset builders) are
@@ -11,6 +12,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
 from omegaconf import MISSING
 
 
@@ -164,3 +167,19 @@ def register_configs() -> None:
     register_resolvers()
     ConfigStore.instance().store(name="roboreel_schema", node=RoboReelConfig)
     ConfigStore.instance().store(name="roboreel_train_schema", node=TrainAppConfig)
+
+
+def build(node, **kwargs):
+    """`hydra.utils.instantiate`, re-raising the constructor's own error (not Hydra's wrapper).
+
+    Our errors (a missing bank, an unknown name) carry the fix in their message; Hydra's
+    InstantiationException would bury it under its own text.
+    """
+    try:
+        return instantiate(node, **kwargs)
+    except InstantiationException as exc:
+        cause = exc.__cause__
+        if cause is None:
+            raise
+        cause.add_note(f"(while building {node.get('_target_', node)} from the config)")
+        raise cause from None

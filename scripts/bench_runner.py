@@ -129,7 +129,9 @@ def stepped_us(env, bank, rollouts: int, pause_us: float) -> float:
 
 def section_pause(args) -> list:
     """What a pause between env steps does to the steps themselves (no work is done in it)."""
-    from roboreel.protocol.worker import build, build_env, freeze_gc
+    from roboreel.config import build
+    from roboreel.protocol.simenvs import build_env
+    from roboreel.protocol.worker import freeze_gc
 
     cfg = compose(*FAST, "policy=random", "task.max_episode_steps=10000")
     bank = build(cfg.bank, task="pick_cube", distract=False)
@@ -308,7 +310,9 @@ def per_pair(ratios, target: bool = True, digits: int = 3) -> list[str]:
 
 
 def section_overhead(args) -> tuple[list, list]:
-    from roboreel.protocol.worker import build, build_env, freeze_gc
+    from roboreel.config import build
+    from roboreel.protocol.simenvs import build_env
+    from roboreel.protocol.worker import freeze_gc
 
     cfg = compose(*FAST, "policy=random", f"task.max_episode_steps={args.steps}")
     bank = build(cfg.bank, task="pick_cube", distract=False)
@@ -488,7 +492,9 @@ from bench_runner import FAST, bare_steps, compose
 from roboreel.banks import restore
 from roboreel.protocol.cell import run_plan
 from roboreel.protocol.records import RecordLog
-from roboreel.protocol.worker import RolloutWorker, build, build_env, freeze_gc
+from roboreel.protocol.worker import RolloutWorker, freeze_gc
+from roboreel.config import build
+from roboreel.protocol.simenvs import build_env
 mode, n = sys.argv[1], %d
 cfg = compose(*FAST, "policy=random", "task.max_episode_steps=%d")
 count = lambda on: subprocess.run(["callgrind_control", f"--instr={on}", str(os.getpid())], capture_output=True, check=True)

@@ -66,7 +66,7 @@ def synthetic_set(learner, episodes: int = 4, steps: int = 120, prompts: int = 4
 
 
 def build(policy: str, device: str, overrides: tuple[str, ...] = ()):
-    from roboreel.protocol.worker import build as build_node
+    from roboreel.config import build as build_node
 
     cfg = compose(policy, overrides)
     learner = build_node(cfg.policy.learner)

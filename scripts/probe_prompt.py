@@ -29,7 +29,7 @@ def teacher_forced(ckpt: dict, data_root: str, batches: int, batch_size: int) ->
     from omegaconf import OmegaConf
 
     from baselines.vid2robot.learner import discretize, other_task_clips, per_sample_ce
-    from roboreel.protocol.worker import build
+    from roboreel.config import build
     from roboreel.training.data import TrainingSet
 
     cfg = OmegaConf.create(ckpt["config"])

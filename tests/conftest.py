@@ -123,12 +123,12 @@ def tiny_learned(request):
 def sub_env0_outcomes(cfg, root):
     """Sub-env 0's outcome (bank entry 0, training video 0) batched beside sub-env 1 shown video 1,
     then beside sub-env 1 shown video 80: equal outcomes mean a policy keeps its state per sub-env."""
+    from roboreel.config import build
     from roboreel.demos.dataset import DemoDataset
     from roboreel.policies.base import Episode
     from roboreel.protocol.cell import RolloutSpec
     from roboreel.protocol.rollout import RolloutLoop
-    from roboreel.protocol.simenvs import CPUEnvs
-    from roboreel.protocol.worker import build, build_env
+    from roboreel.protocol.simenvs import CPUEnvs, build_env
 
     cams = ("front", "hand")
     envs = CPUEnvs([build_env(cfg, cams), build_env(cfg, cams)], cams)

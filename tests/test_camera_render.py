@@ -64,11 +64,11 @@ def test_a_history_policy_reads_the_step_before_each_decision(compose, captures)
     """A policy planning from its last two observations answers 4-step chunks and reads the step before
     each decision (`history_steps=2`): it executes the actions it would if asked every step, queueing the chunk
     itself; the cameras render at 2 of every 4 steps."""
+    from roboreel.config import build
     from roboreel.policies.base import Episode
     from roboreel.protocol.cell import RolloutSpec
     from roboreel.protocol.rollout import RolloutLoop
-    from roboreel.protocol.simenvs import CPUEnvs
-    from roboreel.protocol.worker import build, build_env
+    from roboreel.protocol.simenvs import CPUEnvs, build_env
     from tests.policies import HistoryChunkPolicy
 
     outcomes = {}

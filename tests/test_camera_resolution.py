@@ -6,12 +6,13 @@ import pytest
 import torch
 
 import roboreel
+from roboreel.config import build
 from roboreel.demos.layout import CAMERAS
 from roboreel.policies.learned import VisualMismatchError
 from roboreel.protocol.identity import config_hash
 from roboreel.protocol.session import RunSession
 from roboreel.protocol.visuals import resolve_visuals
-from roboreel.protocol.worker import RolloutWorker, build
+from roboreel.protocol.worker import RolloutWorker
 from roboreel.training import CheckpointError
 from roboreel.training.checkpoint import read_signature
 

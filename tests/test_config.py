@@ -26,7 +26,7 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
 
     assert cfg.policy.family in FAMILIES  # the results know its group (an unknown one only warns there)
     if cfg.policy.get("checkpoint") and (cfg.policy.get("backend") or "torch") == "torch":  # learned: weights train.py wrote
-        from roboreel.protocol.worker import build
+        from roboreel.config import build
         from roboreel.training import CheckpointError
 
         owner = Path(cfg.policy.checkpoint).relative_to(cfg.checkpoints_dir).parts[0]  # whose training writes it

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from roboreel.protocol.worker import build
+from roboreel.config import build
 from roboreel.training.loggers import JsonlLogger, WandbLogger, read_metrics, read_offline_run
 
 

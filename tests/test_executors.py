@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import roboreel
+from roboreel.config import build
 from roboreel.policies.base import PerEnvPolicy
 from roboreel.protocol.cell import RolloutSpec
 from roboreel.protocol.executors import ExecutorError
@@ -23,8 +24,8 @@ from roboreel.protocol.lock import RunFileLocked
 from roboreel.protocol.pool import WorkerDied
 from roboreel.protocol.records import RolloutRecord, read_run_file
 from roboreel.protocol.rollout import RolloutLoop, chunk_problem
-from roboreel.protocol.simenvs import CPUEnvs
-from roboreel.protocol.worker import RolloutWorker, build, build_env
+from roboreel.protocol.simenvs import CPUEnvs, build_env
+from roboreel.protocol.worker import RolloutWorker
 from roboreel.registry import UnknownNameError
 from tests.conftest import REPO
 

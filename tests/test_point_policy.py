@@ -99,11 +99,11 @@ def test_point_policy_state_is_per_sub_env(pd_trained, compose):
     """The batched contract's policy-isolation check: sub-env 0's rollout (start 0) is the same
     whatever sub-env 1 starts from (its keypoint history is its own)."""
     from roboreel.banks.bank import EvaluationBank
+    from roboreel.config import build
     from roboreel.policies.base import Episode
     from roboreel.protocol.cell import RolloutSpec
     from roboreel.protocol.rollout import RolloutLoop
     from roboreel.protocol.simenvs import CPUEnvs
-    from roboreel.protocol.worker import build
     from roboreel.tasks import make_env
 
     root, ckpts, _ = pd_trained

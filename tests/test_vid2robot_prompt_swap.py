@@ -8,7 +8,7 @@ import torch
 
 
 def _learner_and_net(compose_train, weight: float, margin: float = 0.5):
-    from roboreel.protocol.worker import build
+    from roboreel.config import build
 
     cfg = compose_train("policy=vid2robot_tiny", "suite=ND", f"+policy.learner.prompt_swap_weight={weight}",
                         f"+policy.learner.prompt_swap_margin={margin}")

@@ -92,7 +92,7 @@ def render_jobs(cfg: DictConfig, todo: int) -> int:
 
 def check(cfg: DictConfig) -> None:
     """Refuse, before anything runs, a job its executor cannot run (the error says what to use)."""
-    from roboreel.protocol.worker import camera_render
+    from roboreel.protocol.simenvs import camera_render
 
     name = cfg.eval.executor
     EXECUTORS.get(name)
@@ -100,7 +100,7 @@ def check(cfg: DictConfig) -> None:
     if name == "workers":
         resolve_workers(cfg.eval.workers, 1)
     if name == "gpu":
-        from roboreel.protocol.gpu import check_gpu
+        from roboreel.protocol.physx import check_gpu
 
         check_gpu(cfg, privileged=bool(policy_class_attr(cfg, "privileged")))
 

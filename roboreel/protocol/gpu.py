@@ -26,10 +26,7 @@ keypoints against the per-env ones on every task, and the rollout loop with B > 
 
 from __future__ import annotations
 
-import platform
-import zipfile
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -45,55 +42,6 @@ from roboreel.tasks.proprio import PROPRIO_DIM, PROPRIO_LAYOUT
 # A stand-in's row where an entry has fewer distractors than the slots (a key no entry has is not set):
 # as many slots as the pool has kinds bounds any entry's.
 _STAND_IN_ROWS = {f"actors/{slot_name(k)}": PARKED_STATE for k in range(len(DISTRACTOR_POOL))}
-
-
-class GPUUnavailable(RuntimeError):
-    """The gpu executor was asked for where it cannot run."""
-
-
-def check_gpu(cfg: DictConfig, privileged: bool) -> None:
-    """Refuse what the gpu executor cannot run, with what to use instead."""
-    if privileged:
-        raise GPUUnavailable(
-            f"policy {cfg.policy.name} is privileged (it reads one env's simulator, as the oracle does) and runs only "
-            "with eval.executor=serial or eval.executor=workers; the gpu executor hands policies observations only")
-    if not torch.cuda.is_available():
-        raise GPUUnavailable("eval.executor=gpu needs a CUDA device (torch.cuda.is_available() is False here); "
-                             "use eval.executor=serial or eval.executor=workers eval.workers=auto on a CPU")
-    enable_physx_gpu()
-
-
-def enable_physx_gpu() -> None:
-    """Load SAPIEN's GPU PhysX before any env is built, or say how to install it.
-
-    SAPIEN ships without its GPU PhysX library and downloads it from GitHub at the first
-    `enable_gpu()` into ~/.sapien/physx/<version>/ (measured: neither this workplace's CPU
-    machines nor its GPU machines reach GitHub, and cluster compute nodes often do not):
-    that failure surfaces deep inside ManiSkill's env build as a connection error, so it is
-    caught here, before any record is written, and named with the file and the fix.
-    """
-    import sapien
-
-    if sapien.physx.is_gpu_enabled():
-        return
-    version = sapien.physx.version()
-    folder = Path.home() / ".sapien" / "physx" / version
-    arch = "linux-aarch64-so" if platform.machine() in ("aarch64", "arm64") else "linux-so"
-    url = f"https://github.com/sapien-sim/physx-precompiled/releases/download/{version}/{arch}.zip"
-    lib = folder / "libPhysXGpu_64.so"
-    try:
-        sapien.physx.enable_gpu()
-    except (OSError, zipfile.BadZipFile) as exc:  # requests' errors are OSErrors; so is a library that will not load
-        why, instead = f"{type(exc).__name__}: {str(exc)[:200]}", "else use eval.executor=serial or eval.executor=workers"
-        if lib.is_file():  # fetched: loading it (or the driver) failed
-            raise GPUUnavailable(
-                f"eval.executor=gpu: SAPIEN could not load its GPU PhysX library {lib} ({why}). SAPIEN opens the "
-                "driver as libcuda.so: where only libcuda.so.1 is installed, a libcuda.so link to it on the loader "
-                f"path is needed; a torn download is fixed by deleting {folder}; {instead}") from exc
-        raise GPUUnavailable(
-            f"eval.executor=gpu needs SAPIEN's GPU PhysX library {lib}, which SAPIEN fetches from {url} at first use; "
-            f"that failed here ({why}). On a machine with no route to GitHub (an offline compute node), download "
-            f"that zip elsewhere and unzip it into {folder} (under the HOME the job runs with); {instead}") from exc
 
 
 def stack_states(entries: Sequence[BankEntry], device, fill: dict | None = None) -> dict:
@@ -143,7 +91,7 @@ class GPUEnvs:
     """
 
     def __init__(self, cfg: DictConfig, cameras: Sequence[str], num_envs: int, sim_backend: str = "physx_cuda"):
-        from roboreel.protocol.worker import build_env
+        from roboreel.protocol.simenvs import build_env
 
         self.cameras, self.num_envs, self.sim_backend = tuple(cameras), int(num_envs), sim_backend
         self.env = build_env(cfg, cameras, num_envs=self.num_envs, sim_backend=sim_backend)

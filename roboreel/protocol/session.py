@@ -17,6 +17,7 @@ import logging
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from roboreel.config import build
 from roboreel.protocol import executors
 from roboreel.protocol.cell import demo_keys, run_plan
 from roboreel.protocol.identity import (
@@ -25,12 +26,10 @@ from roboreel.protocol.identity import (
     results_root,
     run_label,
     suite_distract,
-    write_policy_meta,
 )
-from roboreel.protocol.records import RecordLog, RolloutRecord, record_template
-from roboreel.protocol.videos import Clip, RunVideos, demo_strip
+from roboreel.protocol.records import RecordLog, RolloutRecord, record_template, write_policy_meta
+from roboreel.protocol.videos import Clip, RunVideos, demo_strip, saved_videos
 from roboreel.protocol.visuals import demo_pool, resolve_demo_pool, resolve_visuals
-from roboreel.protocol.worker import build, saved_videos
 
 log = logging.getLogger("roboreel")
 

@@ -16,9 +16,13 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
+from omegaconf import DictConfig, OmegaConf
 
 from roboreel.banks.bank import BankEntry, restore
+from roboreel.config import build
 from roboreel.policies.base import EnvSpec
+from roboreel.protocol.identity import horizon, suite_distract
+from roboreel.protocol.videos import render_camera_size, saved_videos
 from roboreel.tasks.proprio import PROPRIO_DIM, proprio_state
 
 _NOT_PROGRESS = {"success", "fail", "elapsed_steps"}
@@ -237,3 +241,30 @@ class CPUEnvs:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def build_env(cfg: DictConfig, cameras, **overrides):
+    """The task's env as the config describes it (one CPU sub-env unless overridden)."""
+    assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
+    env_kwargs = OmegaConf.to_container(cfg.task.env_kwargs, resolve=True)
+    filmed = saved_videos(cfg) > 0
+    if filmed and not cameras:
+        # A policy that reads no image is filmed by the render camera: small, not ManiSkill's 512 px.
+        env_kwargs["human_render_camera_configs"] = render_camera_size(cfg.env.camera_width, cfg.env.camera_height)
+    overrides.setdefault("render", bool(cameras) or filmed)
+    overrides.setdefault("sensors_on_demand", camera_render(cfg) == "on_demand")
+    return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
+                 max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
+                 env_kwargs=env_kwargs, assets=assets, **overrides)
+
+
+CAMERA_RENDERS = ("on_demand", "every_step")
+
+
+def camera_render(cfg: DictConfig) -> str:
+    """`eval.camera_render`: `on_demand` (the cameras are rendered when the policy, a filmed rollout or
+    the recorder reads them) or `every_step` (ManiSkill's way: the reference the first is tested against)."""
+    value = str(OmegaConf.select(cfg, "eval.camera_render", default="on_demand"))
+    if value not in CAMERA_RENDERS:
+        raise ValueError(f"eval.camera_render={value!r}: expected one of {', '.join(CAMERA_RENDERS)}")
+    return value

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
 log = logging.getLogger("roboreel")
 MAX_SIDE = 128  # a frame's longer side: 300 steps x 2 cameras at 128 px is 30 MB a rollout
@@ -262,3 +263,8 @@ def grid(tiles: list[np.ndarray], columns: int = 4, pad: int = 4) -> np.ndarray:
         y, x = pad + (k // columns) * h, pad + (k % columns) * w
         canvas[y:y + t.shape[0], x:x + t.shape[1]] = t
     return canvas
+
+
+def saved_videos(cfg: DictConfig) -> int:
+    """`eval.save_videos`: how many rollouts of a run are filmed (0 when the config predates the key)."""
+    return int(OmegaConf.select(cfg, "eval.save_videos", default=0) or 0)

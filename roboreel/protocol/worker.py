@@ -9,110 +9,35 @@ executor never changes a record (tested).
 from __future__ import annotations
 
 import gc
-import importlib.metadata
 import logging
 from collections.abc import Iterable, Iterator
 
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-import roboreel
 import roboreel.assets  # noqa: F401  (imported here, before freeze_gc, not first by the env build)
+from roboreel.config import build
 from roboreel.demos.dataset import BlankDemo
 from roboreel.policies.base import Episode, as_batched
 from roboreel.protocol.cell import RolloutSpec, shown_task
 from roboreel.protocol.identity import horizon, run_label, suite_distract
+from roboreel.protocol.provenance import run_versions  # noqa: I001  (with the code-commit reader, before freeze_gc)
 from roboreel.protocol.records import RolloutRecord
 from roboreel.protocol.rollout import RolloutLoop
-from roboreel.protocol.simenvs import CPUEnvs
-from roboreel.protocol.videos import Clip, FrameRecorder
-from roboreel.results.manifest import code_commit
-from roboreel.tasks.criteria import STRICT_VERSION
-from roboreel.tasks.distractors import DISTRACTOR_VERSION
+from roboreel.protocol.simenvs import CPUEnvs, build_env
+from roboreel.protocol.videos import Clip, FrameRecorder, saved_videos
 
 log = logging.getLogger("roboreel")
-# Libraries a learned policy's numbers depend on: their versions go into every record.
-STACK = ("torch", "lerobot", "transformers")
-
-
-def build(node, **kwargs):
-    """`hydra.utils.instantiate`, re-raising the constructor's own error (not Hydra's wrapper).
-
-    Our errors (a missing bank, an unknown name) carry the fix in their message; Hydra's
-    InstantiationException would bury it under its own text.
-    """
-    try:
-        return instantiate(node, **kwargs)
-    except InstantiationException as exc:
-        cause = exc.__cause__
-        if cause is None:
-            raise
-        cause.add_note(f"(while building {node.get('_target_', node)} from the config)")
-        raise cause from None
-
-
-def stack_versions() -> dict:
-    out = {}
-    for name in STACK:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
 
 
 def freeze_gc() -> None:
     """Collect, then move every object alive now (imports, the config, the policy) out of the
-    collector's reach. Called before each env is built, so no scene of a live env is frozen.
-
-    ManiSkill's reconfigure, which every exact restore runs, ends with a full
-    `gc.collect()`. With torch, sapien and mani_skill loaded that walks about 300,000
-    objects: measured 170 of a restore's 280 ms on pick_cube. After the freeze it walks
-    only what was made since (the scenes), which it still collects. Once a process was not
-    enough: a job's imports after the first freeze (the policy's module, the env's) stayed
-    in every walk, about 50,000 objects, 20 ms a restore (scripts/bench_runner.py). Nor was
-    it for a process's first job: what the env build and the records' versions import on
-    first use (the assets; the code-commit reader, with roboreel.results' pandas and scipy)
-    came after its freeze, about 49,000 objects and 44 ms a restore, so this module imports
-    them. The collect first frees the scenes of a job that ended, so they are not frozen.
+    collector's reach, so the full collection ManiSkill runs at every exact restore walks only
+    the scenes made since. Called before each env is built, so no scene of a live env is frozen;
+    the module imports what the env build and the version stamps would import later, so that it
+    is frozen too (the measurements: results/bench/README.md).
     """
     gc.collect()
     gc.freeze()
-
-
-def build_env(cfg: DictConfig, cameras, **overrides):
-    """The task's env as the config describes it (one CPU sub-env unless overridden)."""
-    assets = {k: build(v) for k, v in (cfg.task.assets or {}).items()}
-    env_kwargs = OmegaConf.to_container(cfg.task.env_kwargs, resolve=True)
-    filmed = saved_videos(cfg) > 0
-    if filmed and not cameras:
-        # A policy that reads no image is filmed by the render camera: small, not ManiSkill's 512 px.
-        from roboreel.protocol.videos import render_camera_size
-
-        env_kwargs["human_render_camera_configs"] = render_camera_size(cfg.env.camera_width, cfg.env.camera_height)
-    overrides.setdefault("render", bool(cameras) or filmed)
-    overrides.setdefault("sensors_on_demand", camera_render(cfg) == "on_demand")
-    return build(cfg.env, task=cfg.task.id, cameras=list(cameras), distract=suite_distract(cfg.suite),
-                 max_episode_steps=horizon(cfg), criterion=OmegaConf.select(cfg, "task.criterion", default="paper"),
-                 env_kwargs=env_kwargs, assets=assets, **overrides)
-
-
-CAMERA_RENDERS = ("on_demand", "every_step")
-
-
-def camera_render(cfg: DictConfig) -> str:
-    """`eval.camera_render`: `on_demand` (the cameras are rendered when the policy, a filmed rollout or
-    the recorder reads them) or `every_step` (ManiSkill's way: the reference the first is tested against)."""
-    value = str(OmegaConf.select(cfg, "eval.camera_render", default="on_demand"))
-    if value not in CAMERA_RENDERS:
-        raise ValueError(f"eval.camera_render={value!r}: expected one of {', '.join(CAMERA_RENDERS)}")
-    return value
-
-
-def saved_videos(cfg: DictConfig) -> int:
-    """`eval.save_videos`: how many rollouts of a run are filmed (0 when the config predates the key)."""
-    return int(OmegaConf.select(cfg, "eval.save_videos", default=0) or 0)
 
 
 class RolloutWorker:
@@ -138,7 +63,7 @@ class RolloutWorker:
         self.spec = self.envs.spec(self.task, horizon(cfg))
         self.policy.setup(self.spec)
         self.action_space = self.spec.action_space()
-        self.versions = self._versions()
+        self.versions = run_versions(self.bank, self.envs.unwrapped(0), self.policy)
         self._stand_in: dict[int, bool | None] = {}
         save = saved_videos(cfg)
         self.recorder = FrameRecorder(self.envs, save, self.spec.control_freq) if save else None
@@ -154,18 +79,6 @@ class RolloutWorker:
         if self.watch:
             for task, ids in keys.items():
                 self.demos(task).prepare(sorted(ids))
-
-    def _versions(self) -> dict:
-        import mani_skill
-        import sapien
-
-        u = self.envs.unwrapped(0)
-        return dict(roboreel=roboreel.__version__, code_commit=code_commit(), mani_skill=mani_skill.__version__, sapien=sapien.__version__,
-                    **stack_versions(), bank_sha256=self.bank.sha256, env_version=u.ENV_VERSION,
-                    robot_visuals="lowpoly" if u.robot_uids.endswith("lowpoly") else "original",
-                    **({"distractor_version": DISTRACTOR_VERSION} if self.bank.distract else {}),
-                    **({"strict_version": STRICT_VERSION} if u.criterion == "strict" else {}),
-                    **{f"policy_{k}": v for k, v in self.policy.provenance().items()})
 
     def episode(self, spec: RolloutSpec, i: int) -> Episode:
         entry = self.bank.entry(spec.bank_entry)

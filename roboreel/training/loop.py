@@ -31,24 +31,6 @@ class NotTrainableError(ValueError):
     """train.py was given a policy with no learner (a reference or plan-based policy)."""
 
 
-def trainable_policies() -> list[str]:
-    """The policies whose composed config has a learner (what train.py trains). Composes every
-    policy config, so it is asked only to name them in an error."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from roboreel.results.metadata import default_conf_dirs
-    from roboreel.sweeps import known_policies
-
-    def learned() -> list[str]:
-        return [n for n in known_policies() if compose("train", overrides=[f"policy={n}"]).policy.get("learner")]
-
-    if GlobalHydra.instance().is_initialized():  # inside train.py's Hydra app
-        return learned()
-    with initialize_config_dir(config_dir=str(default_conf_dirs()[0]), version_base="1.3"):
-        return learned()
-
-
 class EMA:
     """Exponential moving average of a model's weights, with the warm-up of diffusers'
     EMAModel: decay = 1 - (1 + step) ** -power, capped at `max_decay`; with no `power`, a
@@ -115,13 +97,15 @@ class Trainer:
     """One training run: `run()` trains to `train.steps`, resuming from ``last.pt`` if present."""
 
     def __init__(self, cfg: DictConfig):
-        from roboreel.protocol.worker import build
+        from roboreel.config import build
 
         self.cfg, self.out = cfg, Path(cfg.train.out_dir).expanduser()
         if cfg.train.threads:
             torch.set_num_threads(int(cfg.train.threads))
         self.config = OmegaConf.to_container(cfg, resolve=True)
         if cfg.policy.get("learner") is None:
+            from roboreel.sweeps import trainable_policies
+
             raise NotTrainableError(f"policy={cfg.policy.name} has no learner (policy.learner is null): it is not trained. "
                                     f"Policies train.py trains: {', '.join(trainable_policies())}")
         pretrained = cfg.policy.get("pretrained")

@@ -22,8 +22,8 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     from roboreel.demos.layout import DemoDataError
     from roboreel.policies.learned import VisualMismatchError
     from roboreel.protocol.executors import ExecutorError
-    from roboreel.protocol.gpu import GPUUnavailable
     from roboreel.protocol.lock import RunFileLocked
+    from roboreel.protocol.physx import GPUUnavailable
     from roboreel.protocol.records import ConfigMismatchError
     from roboreel.registry import UnknownNameError
     from roboreel.results.records import RecordError

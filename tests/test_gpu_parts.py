@@ -152,7 +152,7 @@ def test_an_unreachable_or_unloadable_gpu_physx_library_stops_the_job_naming_the
     import sapien
 
     import roboreel
-    from roboreel.protocol.gpu import GPUUnavailable
+    from roboreel.protocol.physx import GPUUnavailable
 
     if sapien.physx.is_gpu_enabled():
         pytest.skip("SAPIEN's GPU PhysX is loaded in this process")

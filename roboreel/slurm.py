@@ -1,4 +1,5 @@
-"""SLURM through submitit: preview what `hydra/launcher=slurm` would submit, submitting nothing.
+"""SLURM: this process's job and another job's state as `squeue` tells it (the run-file lock's
+questions), and through submitit a preview of what `hydra/launcher=slurm` would submit, submitting nothing.
 
     python -m roboreel.slurm dryrun -- suite=ND policy=oracle task=pick_cube
     python -m roboreel.slurm dryrun -- suite=ND policy=oracle,random hydra.launcher.partition=gpu
@@ -14,6 +15,9 @@ Paths hold the dry run's time (`hydra.sweep.dir`); pass `hydra.sweep.dir=...` to
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -21,6 +25,46 @@ from omegaconf import DictConfig, OmegaConf
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
+# squeue states in which a job's processes may still be writing (everything else:
+# ended, or pending, i.e. waiting to start again with none of its processes alive).
+SLURM_ACTIVE_STATES = frozenset({"RUNNING", "COMPLETING", "CONFIGURING", "SUSPENDED", "STOPPED", "SIGNALING",
+                                 "RESIZING", "STAGE_OUT", "REQUEUED", "REQUEUE_FED", "REQUEUE_HOLD"})
+
+
+def slurm_identity(environ=None) -> dict | None:
+    """This process's SLURM job (job id, array job / task, restart count), or None outside SLURM."""
+    env = os.environ if environ is None else environ
+    if not env.get("SLURM_JOB_ID"):
+        return None
+    return dict(job_id=env["SLURM_JOB_ID"], array_job_id=env.get("SLURM_ARRAY_JOB_ID"),
+                array_task_id=env.get("SLURM_ARRAY_TASK_ID"),
+                restart_count=int(env.get("SLURM_RESTART_COUNT") or 0))
+
+
+def same_slurm_job(a: dict | None, b: dict | None) -> bool:
+    """Whether two SLURM identities name one job (incarnations of it may differ)."""
+    if not a or not b:
+        return False
+    if a.get("job_id") and a.get("job_id") == b.get("job_id"):
+        return True
+    array = ("array_job_id", "array_task_id")
+    return all(a.get(k) is not None and a.get(k) == b.get(k) for k in array)
+
+
+def slurm_job_state(job_id: str, timeout: float = 10.0) -> str | None:
+    """The job's state as `squeue` reports it; "GONE" when SLURM no longer knows it; None when
+    it cannot be told (no squeue here, the controller unreachable)."""
+    if shutil.which("squeue") is None:
+        return None
+    try:
+        out = subprocess.run(["squeue", "-h", "--states=all", "-j", str(job_id), "-o", "%T"],
+                             capture_output=True, text=True, timeout=timeout)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if out.returncode == 0:
+        states = out.stdout.split()
+        return states[0] if states else "GONE"
+    return "GONE" if "invalid job id" in out.stderr.lower() else None
 
 
 def sweep_jobs(overrides: list[str]) -> tuple[DictConfig, list[list[list[str]]]]:

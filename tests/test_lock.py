@@ -10,7 +10,8 @@ import time
 import pytest
 
 from roboreel.protocol import lock as lockmod
-from roboreel.protocol.lock import RunFileLock, RunFileLocked, slurm_identity, slurm_job_state
+from roboreel.protocol.lock import RunFileLock, RunFileLocked
+from roboreel.slurm import slurm_identity, slurm_job_state
 
 
 def _hold(run_file, host="node-a", pid=4242, **slurm):

@@ -21,19 +21,15 @@ from __future__ import annotations
 import json
 import logging
 import os
-import shutil
 import socket
-import subprocess
 import time
 import uuid
 from pathlib import Path
 
+from roboreel.slurm import SLURM_ACTIVE_STATES, same_slurm_job, slurm_identity, slurm_job_state
+
 log = logging.getLogger("roboreel")
 
-# squeue states in which a job's processes may still be writing (everything else:
-# ended, or pending, i.e. waiting to start again with none of its processes alive).
-SLURM_ACTIVE_STATES = frozenset({"RUNNING", "COMPLETING", "CONFIGURING", "SUSPENDED", "STOPPED", "SIGNALING",
-                                 "RESIZING", "STAGE_OUT", "REQUEUED", "REQUEUE_FED", "REQUEUE_HOLD"})
 # A takeover guard older than this was left by a job killed mid-takeover.
 TAKEOVER_GUARD_S = 60.0
 
@@ -50,42 +46,6 @@ def _pid_alive(pid: int) -> bool:
     except PermissionError:  # alive, owned by another user
         return True
     return True
-
-
-def slurm_identity(environ=None) -> dict | None:
-    """This process's SLURM job (job id, array job / task, restart count), or None outside SLURM."""
-    env = os.environ if environ is None else environ
-    if not env.get("SLURM_JOB_ID"):
-        return None
-    return dict(job_id=env["SLURM_JOB_ID"], array_job_id=env.get("SLURM_ARRAY_JOB_ID"),
-                array_task_id=env.get("SLURM_ARRAY_TASK_ID"),
-                restart_count=int(env.get("SLURM_RESTART_COUNT") or 0))
-
-
-def same_slurm_job(a: dict | None, b: dict | None) -> bool:
-    """Whether two SLURM identities name one job (incarnations of it may differ)."""
-    if not a or not b:
-        return False
-    if a.get("job_id") and a.get("job_id") == b.get("job_id"):
-        return True
-    array = ("array_job_id", "array_task_id")
-    return all(a.get(k) is not None and a.get(k) == b.get(k) for k in array)
-
-
-def slurm_job_state(job_id: str, timeout: float = 10.0) -> str | None:
-    """The job's state as `squeue` reports it; "GONE" when SLURM no longer knows it; None when
-    it cannot be told (no squeue here, the controller unreachable)."""
-    if shutil.which("squeue") is None:
-        return None
-    try:
-        out = subprocess.run(["squeue", "-h", "--states=all", "-j", str(job_id), "-o", "%T"],
-                             capture_output=True, text=True, timeout=timeout)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    if out.returncode == 0:
-        states = out.stdout.split()
-        return states[0] if states else "GONE"
-    return "GONE" if "invalid job id" in out.stderr.lower() else None
 
 
 def _describe(holder: dict) -> str:

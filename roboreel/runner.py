@@ -16,7 +16,8 @@ import logging
 from omegaconf import DictConfig
 
 from roboreel.protocol import failures
-from roboreel.protocol.identity import record_path, results_root, run_label, write_policy_meta
+from roboreel.protocol.identity import record_path, results_root, run_label
+from roboreel.protocol.records import write_policy_meta
 from roboreel.protocol.session import PolicyCannotAttempt, RunSession
 
 log = logging.getLogger("roboreel")

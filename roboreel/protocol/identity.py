@@ -172,16 +172,3 @@ def results_root(cfg: DictConfig) -> Path:
 def record_path(results_dir: str | Path, label: str, policy: str, task: str, run: int) -> Path:
     """`<results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl`."""
     return Path(results_dir) / label / policy / task / f"run{run}.jsonl"
-
-
-def write_policy_meta(label_dir: Path, cfg: DictConfig) -> None:
-    """`<label>/<policy>/policy.json`: the policy's row placement, for tables made before records say it."""
-    p = cfg.policy
-    meta = dict(name=p.name, display_name=p.display_name, family=p.family, order=p.order,
-                preset=p.get("preset"), tasks=list(p.tasks) if p.tasks is not None else None,
-                reuses=dict(p.reuses) if p.get("reuses") else None)
-    path = label_dir / p.name / "policy.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{id(meta)}.tmp")
-    tmp.write_text(json.dumps(meta, indent=2) + "\n")
-    tmp.replace(path)

@@ -9,7 +9,8 @@ with another config (a different config hash) are never mixed in: the job refuse
 says how to proceed, or, with `overwrite=true`, moves the old file aside first. Errored
 rollouts (`policy_error`, `env_error`: a policy server that was down, a bug fixed since) are
 records like any other, until `eval.retry_errors=true` moves them aside and runs them again.
-A run file has one writer at a time (`RunFileLock`): a second job on it refuses.
+A run file has one writer at a time (`RunFileLock`): a second job on it refuses. Beside the
+run files of a label, each policy's ``policy.json`` (`write_policy_meta`) places its row.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from omegaconf import DictConfig
 
 from roboreel.protocol.identity import record_path
 from roboreel.protocol.lock import RunFileLock
@@ -259,3 +262,16 @@ def record_template(**fields: Any) -> dict:
     if unknown:
         raise ValueError(f"not record fields: {unknown}")
     return fields
+
+
+def write_policy_meta(label_dir: Path, cfg: DictConfig) -> None:
+    """`<label>/<policy>/policy.json`: the policy's row placement, for tables made before records say it."""
+    p = cfg.policy
+    meta = dict(name=p.name, display_name=p.display_name, family=p.family, order=p.order,
+                preset=p.get("preset"), tasks=list(p.tasks) if p.tasks is not None else None,
+                reuses=dict(p.reuses) if p.get("reuses") else None)
+    path = label_dir / p.name / "policy.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{id(meta)}.tmp")
+    tmp.write_text(json.dumps(meta, indent=2) + "\n")
+    tmp.replace(path)

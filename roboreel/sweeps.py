@@ -27,6 +27,24 @@ def known_policies(conf_dirs: Sequence[Path] | None = None) -> list[str]:
     return sorted({p.stem for d in dirs for p in (Path(d) / "policy").glob("*.yaml")})
 
 
+def trainable_policies() -> list[str]:
+    """The policies whose composed config has a learner (what train.py trains). Composes every
+    policy config, so it is asked only to name them in an error (or by the tests); outside a Hydra
+    app, `roboreel.config.register_configs()` must have run."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from roboreel.results.metadata import default_conf_dirs
+
+    def learned() -> list[str]:
+        return [n for n in known_policies() if compose("train", overrides=[f"policy={n}"]).policy.get("learner")]
+
+    if GlobalHydra.instance().is_initialized():  # inside train.py's Hydra app
+        return learned()
+    with initialize_config_dir(config_dir=str(default_conf_dirs()[0]), version_base="1.3"):
+        return learned()
+
+
 def sweep_policies(rows: Sequence[str], references: Sequence[str] | None = None) -> str:
     """`rows` then `references` as a comma list, every name checked against the policy configs.
 
@@ -61,4 +79,4 @@ def register_resolvers() -> None:
             OmegaConf.register_new_resolver(name, fn)
 
 
-__all__ = ["UnknownRowError", "known_policies", "register_resolvers", "seed_dir", "sweep_policies"]
+__all__ = ["UnknownRowError", "known_policies", "trainable_policies", "register_resolvers", "seed_dir", "sweep_policies"]

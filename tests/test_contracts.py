@@ -8,14 +8,17 @@ import inspect
 import pytest
 from hydra.utils import get_object, instantiate
 
+from roboreel.config import register_configs
 from roboreel.policies.base import OBSERVATIONS, Policy, SimplePolicy
 from roboreel.protocol.executors import watches_demo
 from roboreel.protocol.gpu import GPUEnvs
 from roboreel.protocol.simenvs import CPUEnvs, SimEnvs
-from roboreel.sweeps import known_policies
+from roboreel.sweeps import known_policies, trainable_policies
 from roboreel.tasks.cameras import DEFAULT_CAMERAS as CAMERA_NAMES
 from roboreel.training.learner import Learner
 from tests.conftest import _composer, eval_overrides
+
+register_configs()  # trainable_policies() composes every policy config at collection
 
 
 def _methods(protocol) -> dict[str, inspect.Signature]:
@@ -47,12 +50,7 @@ def test_an_envs_object_satisfies_the_protocol_and_a_partial_one_does_not():
     assert not isinstance(Partial(), SimEnvs)
 
 
-def _learned_policies() -> list[str]:
-    compose = _composer("train")
-    return [n for n in known_policies() if compose(f"policy={n}").policy.get("learner")]
-
-
-@pytest.mark.parametrize("name", _learned_policies())
+@pytest.mark.parametrize("name", trainable_policies())
 def test_every_learner_satisfies_the_learner_contract(name):
     learner = instantiate(_composer("train")(f"policy={name}").policy.learner)
     assert isinstance(learner, Learner), name

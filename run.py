@@ -13,7 +13,7 @@ from omegaconf import DictConfig  # noqa: E402
 
 import roboreel  # noqa: E402
 from roboreel.config import register_configs  # noqa: E402
-from roboreel.errors import hydra_entry  # noqa: E402
+from roboreel.entry import hydra_entry  # noqa: E402
 
 register_configs()
 

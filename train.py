@@ -12,7 +12,7 @@ import hydra  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
 from roboreel.config import register_configs  # noqa: E402
-from roboreel.errors import hydra_entry  # noqa: E402
+from roboreel.entry import hydra_entry  # noqa: E402
 
 register_configs()
 

@@ -30,7 +30,7 @@ class SweepFailed(SystemExit):
 
 def _failure_files(results_dir: Path, labels) -> list[Path]:
     from roboreel.protocol.failures import failure_files
-    from roboreel.results.seeds import seed_roots
+    from roboreel.results.training_seeds import seed_roots
 
     return [p for root in seed_roots(results_dir).values() for p in failure_files(root, labels)]
 
@@ -54,7 +54,7 @@ class AggregateTables(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from roboreel.protocol.failures import failure_stamps, read_failure
         from roboreel.results import aggregate_results, format_table_text
-        from roboreel.results.seeds import seed_roots, write_seed_tables
+        from roboreel.results.training_seeds import seed_roots, write_seed_tables
 
         results_dir = Path(to_absolute_path(str(config.results_dir)))
         if not results_dir.exists():

@@ -26,7 +26,7 @@ from mani_skill.utils.registration import register_env
 from mani_skill.utils.structs.types import SimConfig
 
 from roboreel.assets import DISTRACTOR_POOL, AssetSpec, BuiltAsset, build_distractor, get_builder
-from roboreel.assets.registry import ASSET_BUILDERS, FILE_BUILDERS
+from roboreel.assets.catalog import ASSET_BUILDERS, FILE_BUILDERS
 
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp/xdg")
 os.environ.setdefault("MS_SKIP_ASSET_DOWNLOAD_PROMPT", "1")

@@ -52,7 +52,7 @@ def test_no_module_imports_itself_through_another():
     except graphlib.CycleError as e:
         raise AssertionError(f"import circle: {' -> '.join(e.args[1])}; move what both need into a module of "
                              "its own") from None
-    assert "roboreel.tasks.errors" in order and "baselines.pi05.errors" in order
+    assert "roboreel.tasks.layout_error" in order and "baselines.pi05.weights_error" in order
 
 
 def test_the_check_sees_a_circle_made_inside_functions():

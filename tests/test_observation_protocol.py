@@ -17,7 +17,7 @@ from roboreel.protocol.records import read_run_file
 from roboreel.protocol.session import RunSession
 from roboreel.protocol.visuals import resolve_demo_pool, resolve_visuals
 from roboreel.results import aggregate_results, format_table_text
-from roboreel.results.records import RecordError, read_records
+from roboreel.results.frame import RecordError, read_records
 from tests.conftest import REPO, _composer
 
 CUBES = ("pick_cube", "push_cube")

@@ -6,7 +6,7 @@ import math
 import pytest
 
 from roboreel.results import cell_stats, read_records, wilson_interval
-from roboreel.results.records import RecordError, RecordWarning
+from roboreel.results.frame import RecordError, RecordWarning
 from roboreel.results.stats import format_mean_sem, round_1
 
 

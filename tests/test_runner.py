@@ -104,7 +104,7 @@ def test_errored_rollouts_run_again_only_when_asked_and_their_records_are_kept(c
     """A resumed run keeps an errored rollout (a record like any other); `eval.retry_errors=true`
     runs it again once the cause is gone (the flag file: a server that was down), and keeps the
     errored record beside the run file, where the tables do not read it."""
-    from roboreel.results.records import read_records
+    from roboreel.results.frame import read_records
 
     down = tmp_path / "server_down"
     down.touch()
@@ -157,7 +157,7 @@ def test_an_expected_error_reads_as_one_message_and_a_bug_keeps_its_traceback(tm
 
 
 def test_hydra_entry_tells_an_expected_error_from_a_bug(capsys):
-    from roboreel.errors import hydra_entry
+    from roboreel.entry import hydra_entry
     from roboreel.registry import Registry
 
     def unknown_task():

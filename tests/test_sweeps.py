@@ -139,7 +139,7 @@ def test_a_training_seed_has_its_own_checkpoint_and_results_folder(compose, tmp_
 
 def test_the_seed_table_shows_the_spread_over_seeds_beside_the_evaluation_sem(tmp_path):
     from roboreel.results import aggregate_results
-    from roboreel.results.seeds import write_seed_tables
+    from roboreel.results.training_seeds import write_seed_tables
 
     for seed, successes in ((0, [10, 12, 14]), (42, [4, 6, 8]), (43, [7, 9, 11])):
         root = tmp_path / (f"seed{seed}" if seed else "")

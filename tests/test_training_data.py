@@ -45,7 +45,7 @@ def test_start_bank_holds_the_training_starts(standin_data, tmp_path):
 
 
 def test_robot_data_statistics_sit_beside_the_papers(standin_data, tmp_path):
-    from roboreel.collect.stats import write_stats
+    from roboreel.collect.dataset_stats import write_stats
 
     md = write_stats(standin_data, tmp_path).read_text()
     row = next(line for line in md.splitlines() if line.startswith("| pick_cube | ND |"))

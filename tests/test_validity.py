@@ -14,7 +14,7 @@ from roboreel.protocol.cell import run_plan, shuffled_task
 from roboreel.protocol.identity import config_hash, run_label
 from roboreel.results import aggregate_results
 from roboreel.results.compare import compare
-from roboreel.results.records import RecordError
+from roboreel.results.frame import RecordError
 from roboreel.results.stats import cell_stats, paired_test
 
 DEMO = ("policy=zero", "policy.model._target_=tests.policies.DemoEchoPolicy", "eval.rollouts=2",

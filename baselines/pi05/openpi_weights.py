@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.pi05.errors import WeightsError
+from baselines.pi05.weights_error import WeightsError
 
 P = "model.paligemma_with_expert."
 VIT = P + "paligemma.model.vision_tower.vision_model."

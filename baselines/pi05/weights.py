@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from baselines.pi05 import openpi_weights
-from baselines.pi05.errors import WeightsError
+from baselines.pi05.weights_error import WeightsError
 
 MANIFESTS = Path(__file__).parent / "manifests"
 RENAMES = [

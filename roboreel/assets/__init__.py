@@ -13,8 +13,8 @@ with ``_target_`` and the task calls it with its scene::
     bowl = build(self.scene, "bowl", initial_pose=pose)   # BuiltAsset(entity, spec)
 """
 
-from roboreel.assets.distractors import DISTRACTOR_POOL, build_distractor
-from roboreel.assets.registry import ASSET_BUILDERS, get_builder
+from roboreel.assets.catalog import ASSET_BUILDERS, get_builder
+from roboreel.assets.distractor_pool import DISTRACTOR_POOL, build_distractor
 from roboreel.assets.spec import AssetSpec, BuiltAsset
 
 __all__ = [

@@ -48,7 +48,7 @@ def replay(args: list[str]) -> None:
 def main(argv: list[str]) -> None:
     """Dispatch to `collect` or, with ``export`` first, to `export_lerobot`."""
     if argv and argv[0] == "stats":
-        from roboreel.collect.stats import write_stats
+        from roboreel.collect.dataset_stats import write_stats
 
         opts = parse_options(argv[1:], {"root": str, "out": str})
         print(f"written {write_stats(opts.get('root'), opts.get('out', 'results/data'))}")

@@ -160,7 +160,7 @@ def results_root(cfg: DictConfig) -> Path:
     """The results folder as an absolute path (Hydra may have changed the working directory).
 
     Learned rows evaluated from another training seed than 0 (`train_seed=S`) record under
-    `<results_dir>/seed<S>/`: each seed's tables stand alone, and `roboreel.results.seeds`
+    `<results_dir>/seed<S>/`: each seed's tables stand alone, and `roboreel.results.training_seeds`
     puts them side by side.
     """
     from roboreel.sweeps import seed_dir

@@ -1,7 +1,7 @@
 """The one record type, and the record log of one run: one flushed JSON line per rollout.
 
 `RolloutRecord` is what the executors produce, what `RecordLog` writes, what the
-aggregator (`roboreel.results.records`) and the oracle report read: its fields are the
+aggregator (`roboreel.results.frame`) and the oracle report read: its fields are the
 schema, in one place. A killed job loses at most the rollouts in flight (each line is
 written with one `write`, flushed and fsynced; a torn last line is ignored on reading).
 Re-running the same job resumes: rollouts already in the file are skipped. Records made

@@ -5,7 +5,7 @@
 """
 
 from roboreel.results.aggregate import aggregate_results
-from roboreel.results.records import read_records
+from roboreel.results.frame import read_records
 from roboreel.results.stats import CellStats, cell_stats, wilson_interval
 from roboreel.results.tables import format_table_text
 

@@ -12,7 +12,7 @@ import warnings
 from pathlib import Path
 
 from roboreel.results.aggregate import aggregate_results
-from roboreel.results.records import RecordError
+from roboreel.results.frame import RecordError
 from roboreel.results.tables import format_table_text
 
 

@@ -8,10 +8,10 @@ from pathlib import Path
 import pandas as pd
 
 from roboreel.results.document import compile_table, render_float
+from roboreel.results.frame import read_records
 from roboreel.results.latex import render_latex
 from roboreel.results.metadata import default_conf_dirs
 from roboreel.results.plots import write_chart
-from roboreel.results.records import read_records
 from roboreel.results.tables import build_table_frame, find_labels, group_labels
 
 

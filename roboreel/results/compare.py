@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from roboreel.results.records import RecordError, read_records
+from roboreel.results.frame import RecordError, read_records
 from roboreel.results.stats import paired_test
 
 COLUMNS = ("task", "pairs", "a_rate", "b_rate", "a_only", "b_only", "p_a_greater")

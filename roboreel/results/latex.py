@@ -140,7 +140,7 @@ def cell_latex(row: pd.Series, mark: str | None = None) -> str:
     body = round_1(row["mean"])
     if not math.isnan(row["sem"]):
         body += rf" \pm {round_1(row['sem'])}"
-    if not math.isnan(row.get("seed_sd", math.nan)):  # a table over training seeds (roboreel.results.seeds)
+    if not math.isnan(row.get("seed_sd", math.nan)):  # a table over training seeds (roboreel.results.training_seeds)
         body += rf"\;(\pm {round_1(row['seed_sd'])})"
     if mark == "best":
         body = rf"\best{{{body}}}"

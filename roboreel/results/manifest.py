@@ -13,7 +13,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from roboreel.results.records import read_records, record_files
+from roboreel.results.frame import read_records, record_files
 from roboreel.results.tables import find_labels, group_labels
 
 MANIFEST = "manifest.json"

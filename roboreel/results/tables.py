@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from roboreel.protocol.identity import LABEL_MODIFIERS
+from roboreel.results.frame import RUN_FILE_PATTERN, RecordError
 from roboreel.results.metadata import (
     FAMILIES,
     PolicyMeta,
@@ -36,7 +37,6 @@ from roboreel.results.metadata import (
     read_policy_meta,
     task_header_lines,
 )
-from roboreel.results.records import RUN_FILE_PATTERN, RecordError
 from roboreel.results.stats import PAPER_ROLLOUTS, cell_stats, format_mean_sem, paired_test
 
 STATUS_EVALUATED, STATUS_NA, STATUS_MISSING = "evaluated", "not_applicable", "missing"

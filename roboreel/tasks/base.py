@@ -25,7 +25,7 @@ from roboreel.registry import Registry
 from roboreel.tasks import criteria
 from roboreel.tasks.cameras import camera_specs, look_at_matrix
 from roboreel.tasks.distractors import DistractorMixin
-from roboreel.tasks.errors import LayoutError
+from roboreel.tasks.layout_error import LayoutError
 from roboreel.tasks.robot import held_contacts  # importing it registers the roboreel Panda agents
 
 TASKS: Registry[type] = Registry(

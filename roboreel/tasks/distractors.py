@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import sapien
 
-from roboreel.tasks.errors import LayoutError
+from roboreel.tasks.layout_error import LayoutError
 
 # Bumped by hand whenever the placement rule changes: distracted banks record it, and a
 # bank made under another version is stale (clean banks are untouched by a bump).

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from functools import partial
 
 from roboreel.assets.articulations import build_drawer_cabinet, build_toaster
-from roboreel.assets.distractors import DISTRACTOR_BUILDERS
+from roboreel.assets.distractor_pool import DISTRACTOR_BUILDERS
 from roboreel.assets.files import mesh_actor, urdf_articulation
 from roboreel.assets.meshes import (
     build_basket,

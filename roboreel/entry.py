@@ -26,7 +26,7 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     from roboreel.protocol.physx import GPUUnavailable
     from roboreel.protocol.records import ConfigMismatchError
     from roboreel.registry import UnknownNameError
-    from roboreel.results.records import RecordError
+    from roboreel.results.frame import RecordError
     from roboreel.sweeps import UnknownRowError
     from roboreel.training.checkpoint import CheckpointError
     from roboreel.training.episodes import LeakageError, TrainingDataError

@@ -14,7 +14,8 @@ defaults:
 # The ten tasks every suite sweeps (a comma list: Hydra's sweep syntax); task=... narrows it.
 benchmark_tasks: bowl_in_plate,close_drawer,empty_basket,open_lid,pick_cube,press_toaster,push_cube,stack_cups,toys_in_basket,toys_in_drawer
 
-results_dir: results        # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl
+results_dir: runs           # records: <results_dir>/<suite label>/<policy>/<task>/run<K>.jsonl (git-ignored;
+                            # results/ holds only the committed evidence: results/README.md)
 checkpoints_dir: checkpoints  # learned policies: <checkpoints_dir>/<policy>/<train condition>/last.pt (train.py)
 train_seed: 0               # which training run learned rows evaluate: seed S reads <train condition>/seedS/last.pt
                             # (python train.py train.seed=S) and records under <results_dir>/seedS/

@@ -123,7 +123,7 @@ class RoboReelConfig:
     vlm: Any = None
     logger: Any = None  # conf/logger: where a run is logged besides its run file (none | wandb)
     benchmark_tasks: str = MISSING  # comma list swept by every suite (conf/config.yaml)
-    results_dir: str = "results"
+    results_dir: str = "runs"
     overwrite: bool = False
     checkpoints_dir: str = "checkpoints"
     train_seed: int = 0  # the training run (train.py train.seed) whose checkpoints learned rows evaluate

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # PointPolicy's overfit check (issue 14): the tiny preset trained on 10 stand-in PD keypoint
 # tracks of push_cube must redo them from their own start states (at least 8 of 10). Writes
-# results/learning_check/point_policy/: the records (paper and strict criteria), the start bank,
+# results/point_policy_check/: the records (paper and strict criteria), the start bank,
 # the loss curve. About 10 minutes on one core here (the tracks: 1 min, training: 4 min).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
-OUT=results/learning_check/point_policy
+OUT=results/point_policy_check
 DATA=${POINT_DATA:-$HOME/.cache/roboreel/point_policy_check}
 CKPT=${POINT_CKPT:-checkpoints/point_policy_check}
 IDS=0,1,2,3,4,5,6,7,8,9

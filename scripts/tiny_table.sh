@@ -40,5 +40,5 @@ if [[ $STEP == all || $STEP == train ]]; then
   done
 fi
 if [[ $STEP == all || $STEP == eval ]]; then
-  $PY run.py -m +sweep=$SWEEP hydra/launcher=submitit_local eval.progress_bar=false
+  $PY run.py -m +sweep=$SWEEP hydra/launcher=submitit_local eval.progress_bar=false results_dir=${TINY_OUT:-results/tiny}
 fi

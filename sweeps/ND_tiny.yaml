@@ -1,6 +1,6 @@
 # @package _global_
 # The ND table's rows with their tiny presets and 2 rollouts a run (a smoke table, captioned
-# so): plumbing over every task and row on a CPU, not skill. Into results/tiny/ND/.
+# so): plumbing over every task and row on a CPU, not skill. Into runs/tiny/ND/ (scripts/tiny_table.sh: into the committed results/tiny/).
 #   python run.py -m +sweep=ND_tiny hydra/launcher=submitit_local
 defaults:
   - ND
@@ -10,7 +10,7 @@ sweep:
   rows: [seedo, vlm_pi05_tiny, vid_pi05_uniform_tiny, vid_pi05_keyframes_tiny, vid2robot_tiny, uniskill_tiny]
 eval:
   rollouts: 2
-results_dir: results/tiny
+results_dir: runs/tiny
 # Its own data and checkpoints (scripts/tiny_table.sh fills them), and 64x64 cameras throughout
 # (data, training, evaluation, the demos), so a row of every task fits in minutes on two cores.
 # Named here, not left to the checkpoints: the rows without one (SeeDo, the references) need it too.

@@ -1,6 +1,6 @@
 # @package _global_
 # The PD table with PointPolicy's tiny preset and 2 rollouts a run (a smoke table, captioned
-# so), into results/tiny/PD/.
+# so), into runs/tiny/PD/ (scripts/tiny_table.sh: into the committed results/tiny/).
 #   python run.py -m +sweep=PD_tiny hydra/launcher=submitit_local
 defaults:
   - PD
@@ -10,7 +10,7 @@ sweep:
   rows: [point_policy_tiny]
 eval:
   rollouts: 2
-results_dir: results/tiny
+results_dir: runs/tiny
 # Its own data and checkpoints (scripts/tiny_table.sh fills them), and 64x64 cameras throughout
 # (data, training, evaluation, the demos), so a row of every task fits in minutes on two cores.
 # Named here, not left to the checkpoints: the rows without one (SeeDo, the references) need it too.

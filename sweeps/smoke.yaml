@@ -6,7 +6,7 @@ defaults:
 eval:
   rollouts: 2
   runs: 1
-results_dir: results/smoke
+results_dir: runs/smoke
 hydra:
   sweeper:
     params:

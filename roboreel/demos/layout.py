@@ -1,73 +1,7 @@
-"""The on-disk layout of the RoboReel human demonstrations.
-
-The paper's dataset (not downloadable here) and the stand-in set rendered from the
-simulator share one layout, so every reader works on either. `data.root` points at
-``<root>``::
-
-    <root>/
-      cameras.json                       calibration of the fixed rig (see below)
-      <task>/<condition>/<demo_id:03d>/  condition in {ND, WD, PD}; demo_id 0..99
-        meta.json                        what the demo is (fields below)
-        <camera>.mp4                     camera in {egocentric, front, left, right}
-        <camera>_depth.npz               optional per camera: key "depth", (T, H, W) uint16 mm
-        timestamps.json                  {"<camera>": [t_0, ..., t_{T-1}]} seconds
-        keyframes.json                   optional: annotated keyframes
-        keypoints.npz                    optional (PD): keypoint tracks
-        <step>.vlm.json                  optional: VLM answer caches (roboreel.vlm): keyframes, instruction
-
-Videos: H.264 (yuv420p) RGB MP4, one per camera, all cameras of a demo the same size and
-frame count (frame ``i`` of every camera is the same instant); the real set is 1280x720 at
-30 fps. A frame's index is its position in the decoded stream; `timestamps.json` holds
-its capture time (seconds on a clock shared by the demo's cameras; the stand-in set uses
-``i / fps``), one list per camera with ``num_frames`` entries.
-
-Depth: millimetres as uint16, pixel-aligned with the colour frames of the same camera;
-0 means no measurement (the RealSense convention).
-
-meta.json::
-
-    {"layout_version": 1, "task": str, "condition": "ND"|"WD"|"PD", "demo_id": int,
-     "fps": float, "width": int, "height": int, "num_frames": int,
-     "cameras": [str, ...], "depth_cameras": [str, ...], "codec": str,
-     "stand_in": bool, "source": str, "created": ISO-8601 UTC}
-
-``stand_in`` is true for demos rendered from the simulator; every output that shows a
-demo carries this flag. ``source`` says where the demo came from (a dataset release, or
-the generator and its version).
-
-keyframes.json::
-
-    {"keyframes": [int, ...], "source": "ground_truth" | "vlm:<model>",
-     "events": [{"frame": int, "event": str}, ...]}
-
-Sorted, unique frame indices in ``[0, num_frames - 1]``. The stand-in generator writes the
-oracle's phase changes (grasp, release, ...) as ground truth; the VLM answers of
-`roboreel.vlm` live in ``keyframes.vlm.json`` until saved here.
-
-keypoints.npz (PD: DIFT localisation on the first frame, CoTracker tracks, 3-D by the
-calibrated rig)::
-
-    points_3d          (T, K, 3) float32, metres, world frame of cameras.json
-    names              (K,) str
-    kinds              (K,) str, "hand" or "object" (optional)
-    <camera>_2d        (T, K, 2) float32 pixels (x right, y down) (optional per camera)
-    visible_<camera>   (T, K) bool (optional per camera)
-
-cameras.json (one rig for the whole dataset)::
-
-    {"world_frame": str, "convention": "opencv",
-     "cameras": {"<camera>": {"width": int, "height": int, "K": 3x3,
-                              "cam_to_world": 4x4 | null}}}
-
-``convention: opencv`` means camera axes x right, y down, z forward. The egocentric camera
-is worn on the head, so it has intrinsics but ``cam_to_world`` null.
-
-Splits: ids 0-79 train, 80-99 evaluation, in every task and condition. The ED suite has no
-folder of its own: it shows the WD evaluation videos to models trained on ND data.
-
-Writing: `DemoWriter` builds a demo in ``<task>/<condition>/.tmp-<id>-*`` and renames it
-into place when complete, so a killed writer leaves no half demo; readers ignore dot
-folders, which may be deleted.
+"""The on-disk layout of the RoboReel human demonstrations, as code: paths, `meta.json`,
+splits, the reader's checks (`DemoDataError`). The layout itself (folders, files, fields,
+calibration, keypoints, the atomic writer) is specified in one place, `roboreel/demos/LAYOUT.md`;
+the paper's dataset and the simulator's stand-in set share it, so every reader works on either.
 """
 
 from __future__ import annotations

@@ -91,6 +91,13 @@ def test_a_committed_cell_keeps_its_config_hash(compose, label, task):
     assert config_hash(cfg) == record["config_hash"]
 
 
+def test_a_renamed_policy_class_keeps_its_committed_records_hash(compose):
+    record = json.loads((REPO / "results/pd/PD-clean/point_policy_tiny/push_cube/run0.jsonl").read_text().splitlines()[0])
+    cfg = compose("suite=PD", "suite.setting=clean", "task=push_cube", "policy=point_policy_tiny")
+    assert cfg.policy.model._target_ == "baselines.point_policy.policy.TrainedPointPolicy"
+    assert config_hash(resolve_demo_pool(resolve_visuals(cfg))) == record["config_hash"]
+
+
 # ---------------------------------------------------------------- one scene, two tasks
 def test_the_cube_banks_start_from_identical_states_where_their_seeds_meet():
     """pick_cube's and push_cube's clean banks, matched by seed (not by index: each oracle filter

@@ -30,7 +30,7 @@ from roboreel.policies.learned import TrainedPolicy, checkpoint_provenance
 from roboreel.tasks.proprio import PROPRIO_LAYOUT
 
 
-class PointPolicyPolicy(TrainedPolicy):
+class TrainedPointPolicy(TrainedPolicy):
     """Args:
         checkpoint: a `train.py` checkpoint of one task (``<...>/PD/<task>/last.pt``).
         name, condition: the policy and training suite, to name the train command if missing.

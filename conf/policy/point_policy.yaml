@@ -32,7 +32,7 @@ train:
   steps: 90000
   batch_size: 128
 model:
-  _target_: baselines.point_policy.policy.PointPolicyPolicy
+  _target_: baselines.point_policy.policy.TrainedPointPolicy
   checkpoint: ${policy.checkpoint}
   name: ${policy.name}
   condition: ${suite.train_condition}

@@ -28,6 +28,9 @@ HASH_EXCLUDED = (
     "sweep", "train_seed",
 )
 GPU_EXECUTORS = ("gpu",)
+# A policy class renamed after records were made under its old name: hashed under that name, so a
+# name that now says what it holds does not orphan the records (a rename changes no behaviour).
+HASHED_AS = {"baselines.point_policy.policy.TrainedPointPolicy": "baselines.point_policy.policy.PointPolicyPolicy"}
 # Where a policy reaches a server (a served checkpoint, the VLM of its instructions) and how
 # patiently: another port or timeout never changes what is asked or answered (the answers are
 # cached by model and prompt), so these keys are dropped wherever they sit inside `policy`.
@@ -70,6 +73,9 @@ def config_hash(cfg: DictConfig) -> str:
         drop_dotted(c, dotted)
     if "policy" in c:
         c["policy"] = without_endpoints(c["policy"])
+        model = c["policy"].get("model")
+        if isinstance(model, dict) and model.get("_target_") in HASHED_AS:
+            model["_target_"] = HASHED_AS[model["_target_"]]
     if isinstance(c.get("task"), dict) and "id" in c["task"]:
         c["task"]["max_episode_steps"] = horizon(cfg)
     if executor in GPU_EXECUTORS:

@@ -8,6 +8,7 @@ import inspect
 import pytest
 from hydra.utils import get_object, instantiate
 
+import roboreel
 from roboreel.config import register_configs
 from roboreel.policies.base import OBSERVATIONS, Policy, SimplePolicy
 from roboreel.protocol.executors import watches_demo
@@ -16,7 +17,7 @@ from roboreel.protocol.simenvs import CPUEnvs, SimEnvs
 from roboreel.sweeps import known_policies, trainable_policies
 from roboreel.tasks.cameras import DEFAULT_CAMERAS as CAMERA_NAMES
 from roboreel.training.learner import Learner
-from tests.conftest import _composer, eval_overrides
+from tests.conftest import REPO, _composer, eval_overrides
 
 register_configs()  # trainable_policies() composes every policy config at collection
 
@@ -99,3 +100,33 @@ def _check_built(cfg) -> None:
                 list(inspect.signature(getattr(Policy, method)).parameters)[1:], method
     assert isinstance(policy.provenance(), dict)
     policy.close()
+
+
+def _readme_block(first_line: str) -> str:
+    """The README's fenced block that begins with `first_line`."""
+    text = (REPO / "README.md").read_text()
+    for block in text.split("```")[1::2]:
+        body = block.split("\n", 1)[1] if "\n" in block else ""
+        if body.startswith(first_line):
+            return body
+    raise AssertionError(f"README.md has no code block starting with {first_line!r}")
+
+
+def test_the_readmes_own_policy_runs_as_written(tmp_path, monkeypatch, standin_data):
+    """The README's 'Evaluate your policy' example, copied as it stands: its class and its config
+    (found through Hydra's search path) run one real rollout and write a record."""
+    package = tmp_path / "readme_mine"
+    package.mkdir()
+    (package / "__init__.py").write_text(_readme_block("# baselines/mine/__init__.py"))
+    conf = tmp_path / "conf" / "policy"
+    conf.mkdir(parents=True)
+    (conf / "mine.yaml").write_text(_readme_block("# conf/policy/mine.yaml").replace("baselines.mine.", "readme_mine."))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cfg = _composer("config")("suite=ND", "task=pick_cube", "policy=mine", "eval.rollouts=1", "eval.progress_bar=false",
+                              "task.max_episode_steps=5", "env.camera_width=64", "env.camera_height=64",
+                              f"data.root={standin_data}", "demos.synth.width=64", "demos.synth.height=64",
+                              "demos.synth.cameras=[front]", "demos.synth.depth=true",  # the session's demo 80
+                              f"results_dir={tmp_path / 'runs'}", f"hydra.searchpath=[file://{tmp_path / 'conf'}]")
+    roboreel.run(cfg)
+    (line,) = (tmp_path / "runs/ND/mine/pick_cube/run0.jsonl").read_text().splitlines()
+    assert '"policy": "mine"' in line and '"failure_reason": "timeout"' in line and '"demo_stand_in": true' in line

@@ -10,17 +10,14 @@ decisions (`Policy.observe`), and no others. A policy or env exception, or a mal
 chunk, ends only the rollouts it concerns, as a recorded `policy_error` / `env_error`;
 `NotAttempted` (no VLM endpoint, say) ends the job instead: it is no rollout's result.
 
-Kept thin on purpose (the runner's overhead over a bare ManiSkill loop is benchmarked):
-observations are assembled only as the policy declares them, and the work between two env
-steps is as little as it can be. A ManiSkill CPU step runs through megabytes of PhysX and
-torch and leaves the caches cold (measured here: a numpy call right after a step costs 10-20x
-what it costs warm, as after an 8 MB sweep), so each numpy or torch call per step, however
-cheap alone, costs tens of microseconds, and what the loop touches is evicted from the next
-step's working set in turn. Per step the loop pops one action row and hands it to the env; a
-chunk is checked, and its bytes kept for the action digest, once, when it arrives. With one sub-env (the serial and
-workers executors) the phases run one a turn without the batch's per-step dict and lists: 1.5 %
-of a random pick_cube rollout's CPU time (scripts/bench_runner.py), for the same records (tested
-against two sub-envs).
+Kept thin on purpose: observations are assembled only as the policy declares them, and the
+work between two env steps is as little as it can be, because a ManiSkill CPU step leaves the
+caches cold and every numpy or torch call after it pays for that. Per step the loop pops one
+action row and hands it to the env; a chunk is checked, and its bytes kept for the action
+digest, once, when it arrives. With one sub-env (the serial and workers executors) the phases
+run one a turn without the batch's per-step dict and lists, for the same records (tested
+against two sub-envs). The overhead over a bare ManiSkill loop: docs/executors.md,
+results/bench/runner.txt.
 """
 
 from __future__ import annotations

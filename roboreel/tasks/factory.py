@@ -69,9 +69,9 @@ def make_env(task: str, *, cameras: Sequence[str] = (), camera_width: int | None
         sim_backend: "physx_cpu" or "physx_cuda" (the gpu executor).
         criterion: "paper" or "strict" (`roboreel.tasks.criteria`): what `info["success"]` reads.
         render: build SAPIEN's render system (None: only with cameras). Without it a rebuild
-            skips every visual (the floor's mesh, the robot's render bodies): an exact restore
-            of pick_cube took 15.9 -> 8.6 ms, with the same physics to the bit (tested). A
-            policy reading no camera is filmed (`env.render()`) only with `render=True`.
+            skips every visual (the floor's mesh, the robot's render bodies), which halves an
+            exact restore, with the same physics to the bit (tested). A policy reading no
+            camera is filmed (`env.render()`) only with `render=True`.
         sensors_on_demand: the cameras are rendered when read (`RoboReelEnv.capture_sensors`), not
             at every step and reset: what the rollout loop's envs do (`eval.camera_render`).
     """

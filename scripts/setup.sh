@@ -61,4 +61,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   .venv/bin/python -m pip install -q --no-deps "lerobot==0.3.2"
   touch "$stamp"
 fi
+# A plain `import torchvision` (lerobot-train, a user's script) gets the stubs the project's own
+# imports get: a start-up hook in site-packages (roboreel/torchvision_hook.py says why).
+.venv/bin/python -m roboreel.torchvision_hook
 echo "[setup] ready: $(.venv/bin/python -c 'import roboreel, mani_skill, sapien; print("roboreel", roboreel.__version__, "mani_skill", mani_skill.__version__, "sapien", sapien.__version__)')"

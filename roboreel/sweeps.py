@@ -72,9 +72,17 @@ def seed_dir(seed: int | str | None) -> str:
     return "" if seed is None or int(seed) == 0 else f"/seed{int(seed)}"
 
 
+def lerobot_name(pretrained) -> str:
+    """A LeRobot row's label from its checkpoint's type (`conf/policy/lerobot.yaml`'s display_name)."""
+    from baselines.lerobot.checkpoint import display_name
+
+    return display_name(pretrained)
+
+
 def register_resolvers() -> None:
-    """Register `roboreel.sweep_policies` and `roboreel.seed_dir` (idempotent)."""
-    for name, fn in (("roboreel.sweep_policies", sweep_policies), ("roboreel.seed_dir", seed_dir)):
+    """Register `roboreel.sweep_policies`, `roboreel.seed_dir` and `roboreel.lerobot_name` (idempotent)."""
+    for name, fn in (("roboreel.sweep_policies", sweep_policies), ("roboreel.seed_dir", seed_dir),
+                     ("roboreel.lerobot_name", lerobot_name)):
         if not OmegaConf.has_resolver(name):
             OmegaConf.register_new_resolver(name, fn)
 

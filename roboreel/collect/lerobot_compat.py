@@ -41,6 +41,9 @@ def prepare_torchvision() -> None:
     """
     import sys
 
+    from roboreel.torchvision_hook import uninstall
+
+    uninstall()  # the start-up hook would run this again from inside the find_spec below
     if "torchvision" in sys.modules or _TORCHVISION_STUBS:
         return
     spec = importlib.util.find_spec("torchvision")

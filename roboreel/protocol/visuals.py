@@ -42,7 +42,14 @@ def checkpoint_file(cfg: DictConfig) -> Path | None:
 
 
 def checkpoint_signature(cfg: DictConfig) -> dict:
-    """The visual signature of the checkpoint the policy evaluates, or {} (no checkpoint, or none there)."""
+    """The visual signature of the checkpoint the policy evaluates, or {} (no checkpoint, or none there).
+    A policy class whose weights are not our checkpoint says it itself (`visual_signature(model)`: a
+    LeRobot checkpoint's is its training export's)."""
+    from roboreel.protocol.executors import policy_class_attr
+
+    own = policy_class_attr(cfg, "visual_signature", None)
+    if callable(own):
+        return own(cfg.policy.model) or {}
     path = checkpoint_file(cfg)
     if path is None:
         return {}  # torch is imported only for a checkpoint that is there to read

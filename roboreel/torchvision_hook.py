@@ -1,8 +1,11 @@
-"""Make a plain ``import torchvision`` work in this project's environment, in any process.
+"""Make ``import torchvision`` work in this project's environment, in any process.
 
-torchvision's only PyPI build for our CPU torch is a CUDA one, whose ops library does not load
-beside it (`roboreel.collect.lerobot_compat` says why and what `prepare_torchvision` does). The
-project's own imports go through that function; LeRobot's command line (`lerobot-train`) and a
+torchvision's only PyPI build for our CPU torch 2.13 is a CUDA one: beside the CPU torch its ops
+library does not load. torchvision is written to carry on without that library, except for two
+fake-kernel registrations (``nms``, ``qnms``) that fail with "operator torchvision::nms does not
+exist". `prepare_torchvision` defines those two schemas first, so the rest imports (transforms
+and models, which LeRobot uses); calling ``nms`` itself stays torchvision's own error. Nothing
+changes where torchvision's library loads. The project's own imports call it; LeRobot's command line (`lerobot-train`) and a
 user's ``python -c "import torchvision"`` do not. `make setup` therefore installs
 ``roboreel-torchvision.pth`` into the environment's site-packages, which runs `install()` at
 interpreter start-up: a finder on `sys.meta_path` that, the first time anything imports
@@ -12,10 +15,50 @@ torchvision, runs `prepare_torchvision` and steps aside. Nothing else is importe
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
 import sys
+from pathlib import Path
 
 PTH_NAME = "roboreel-torchvision.pth"
 PTH_LINE = "import roboreel.torchvision_hook; roboreel.torchvision_hook.install()\n"
+_TORCHVISION_STUBS: list = []  # the Library defining the schemas must stay alive
+
+
+def _torchvision_ops_library(origin: str) -> Path | None:
+    """torchvision's compiled ops library (``_C`` with this Python's extension suffix)."""
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = Path(origin).parent / f"_C{suffix}"
+        if path.is_file():
+            return path
+    return None
+
+
+def prepare_torchvision() -> None:
+    """Make torchvision importable when its ops library cannot load (see the module doc).
+
+    Idempotent; a no-op once torchvision is imported, when it is absent, or when its ops
+    library loads.
+    """
+    uninstall()  # the start-up hook would run this again from inside the find_spec below
+    if "torchvision" in sys.modules or _TORCHVISION_STUBS:
+        return
+    spec = importlib.util.find_spec("torchvision")
+    if spec is None or spec.origin is None:
+        return
+    import torch
+
+    library = _torchvision_ops_library(spec.origin)
+    try:
+        if library is not None:
+            torch.ops.load_library(str(library))
+            return
+    except OSError:
+        pass  # a build for another torch: fall through to the stubs
+    stubs = torch.library.Library("torchvision", "DEF")
+    for op in ("nms", "qnms"):
+        stubs.define(f"{op}(Tensor dets, Tensor scores, float iou_threshold) -> Tensor")
+    _TORCHVISION_STUBS.append(stubs)
 
 
 class _PrepareTorchvision:
@@ -24,8 +67,6 @@ class _PrepareTorchvision:
     def find_spec(self, name, path=None, target=None):
         if name == "torchvision":
             uninstall()
-            from roboreel.collect.lerobot_compat import prepare_torchvision
-
             prepare_torchvision()
         return None
 
@@ -42,8 +83,6 @@ def uninstall() -> None:
 
 def write_pth(site_packages: str) -> str:
     """Write the start-up file into `site_packages`; returns its path (`python -m roboreel.torchvision_hook`)."""
-    from pathlib import Path
-
     path = Path(site_packages) / PTH_NAME
     path.write_text(PTH_LINE)
     return str(path)

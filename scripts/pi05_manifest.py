@@ -37,7 +37,7 @@ MAX_ACTION_DIM = 32
 
 def pinned_pi_gemma(lerobot: Path, commit: str):
     """LeRobot's pi_gemma module at `commit`, imported from a temporary copy."""
-    from roboreel.collect.lerobot_compat import prepare_torchvision
+    from roboreel.torchvision_hook import prepare_torchvision
 
     prepare_torchvision()
     source = subprocess.run(["git", "-C", str(lerobot), "show", f"{commit}:src/lerobot/policies/pi_gemma.py"],

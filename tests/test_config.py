@@ -35,6 +35,13 @@ def test_every_policy_instantiates_with_metadata(compose, policy):
             build(missing.policy.model)
         assert hasattr(build(cfg.policy.learner), "loss")
         return
+    if policy == "lerobot":  # an external checkpoint, named at evaluation (tests/test_lerobot_policy.py)
+        from baselines.lerobot.checkpoint import LeRobotCheckpointError
+        from roboreel.config import build
+
+        with pytest.raises(LeRobotCheckpointError, match=r"policy=lerobot needs policy.pretrained="):
+            build(cfg.policy.model)  # the runner's build: the constructor's own error
+        return
     model = instantiate(cfg.policy.model)
     assert hasattr(model, "act") and hasattr(model, "cameras")
 
@@ -53,7 +60,7 @@ def test_the_parent_knows_which_policies_watch_the_demo(compose):
         cfg = compose(f"policy={policy}")
         if cfg.policy.get("backend"):
             cfg = compose(f"policy={policy}", "policy.backend=openpi")
-        elif cfg.policy.get("checkpoint"):
+        elif cfg.policy.get("checkpoint") or policy == "lerobot":
             continue  # a learned row: building it needs its weights
         built = as_batched(instantiate(cfg.policy.model))
         assert watches_demo(cfg) == built.uses_demo, policy

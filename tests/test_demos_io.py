@@ -225,4 +225,5 @@ def test_layout_doc_names_every_file():
     names = [layout.META, layout.TIMESTAMPS, layout.KEYFRAMES, layout.VLM_CACHE]
     names += [layout.KEYPOINTS, layout.CALIBRATION, "<camera>.mp4", "<camera>_depth.npz"]
     for name in names:
-        assert name in doc and name in layout.__doc__
+        assert name in doc  # the layout's one home; the module's docstring points at it
+    assert "roboreel/demos/LAYOUT.md" in layout.__doc__

@@ -47,7 +47,7 @@ def test_a_plain_import_works_and_an_op_that_needs_the_library_is_a_clear_error(
 def test_the_projects_own_preparation_first_does_not_prepare_twice(tmp_path):
     """The project's imports call prepare_torchvision before any torchvision import: its find_spec must
     not run the start-up hook, which would define the stubs a second time (a TORCH_LIBRARY error)."""
-    code = "from roboreel.collect.lerobot_compat import prepare_torchvision\nprepare_torchvision()\n" + PROBE.split("\n", 3)[3]
+    code = "from roboreel.torchvision_hook import prepare_torchvision\nprepare_torchvision()\n" + PROBE.split("\n", 3)[3]
     done = _python(code, tmp_path)
     assert done.returncode == 0 and "imported" in done.stdout, done.stderr[-2000:]
 

@@ -28,7 +28,7 @@ class ViTTokens(nn.Module):
     def __init__(self, image_size: int, patch_size: int, layers: int, heads: int, width: int, mlp: int,
                  grad_checkpointing: bool = False, stem: list | None = None):
         super().__init__()
-        from roboreel.collect.lerobot_compat import prepare_torchvision
+        from roboreel.torchvision_hook import prepare_torchvision
 
         prepare_torchvision()  # torchvision's CUDA-only wheel beside the CPU torch (see there)
         from torchvision.models import VisionTransformer

@@ -3,65 +3,18 @@
 LeRobot 0.3.2 is installed without its declared requirements (it caps gymnasium below 1,
 which ManiSkill's gymnasium 1.4 cannot meet): ``pip install -e ".[lerobot]"`` brings the
 rest, then ``pip install --no-deps lerobot==0.3.2``. Its dataset module imports
-torchvision, whose only PyPI build for torch 2.13.0 is a CUDA one: beside the CPU torch
-its ops library does not load. torchvision is written to carry on without that library,
-except for two fake-kernel registrations (``nms``, ``qnms``) that fail with "operator
-torchvision::nms does not exist". `prepare_torchvision` defines those two schemas first,
-so the rest imports (transforms and models, which LeRobot uses); calling ``nms`` itself
-stays an error. Nothing changes where torchvision's library loads.
+torchvision, which needs `prepare_torchvision` first here (`roboreel.torchvision_hook` says why).
 """
 
 from __future__ import annotations
 
-import importlib.machinery
-import importlib.util
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
+
+from roboreel.torchvision_hook import prepare_torchvision
 
 LEROBOT_INSTALL = 'pip install -e ".[lerobot]" && pip install --no-deps lerobot==0.3.2'
-_TORCHVISION_STUBS: list = []  # the Library defining the schemas must stay alive
-
-
-def _torchvision_ops_library(origin: str) -> Path | None:
-    """torchvision's compiled ops library (``_C`` with this Python's extension suffix)."""
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        path = Path(origin).parent / f"_C{suffix}"
-        if path.is_file():
-            return path
-    return None
-
-
-def prepare_torchvision() -> None:
-    """Make torchvision importable when its ops library cannot load (see the module doc).
-
-    Idempotent; a no-op once torchvision is imported, when it is absent, or when its ops
-    library loads.
-    """
-    import sys
-
-    from roboreel.torchvision_hook import uninstall
-
-    uninstall()  # the start-up hook would run this again from inside the find_spec below
-    if "torchvision" in sys.modules or _TORCHVISION_STUBS:
-        return
-    spec = importlib.util.find_spec("torchvision")
-    if spec is None or spec.origin is None:
-        return
-    import torch
-
-    library = _torchvision_ops_library(spec.origin)
-    try:
-        if library is not None:
-            torch.ops.load_library(str(library))
-            return
-    except OSError:
-        pass  # a build for another torch: fall through to the stubs
-    stubs = torch.library.Library("torchvision", "DEF")
-    for op in ("nms", "qnms"):
-        stubs.define(f"{op}(Tensor dets, Tensor scores, float iou_threshold) -> Tensor")
-    _TORCHVISION_STUBS.append(stubs)
 
 
 def _from_lerobot(module: str, names: tuple[str, ...], needed_for: str):

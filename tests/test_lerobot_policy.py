@@ -25,23 +25,40 @@ TINY_ACT = ("--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=fa
             "--policy.use_vae=false", "--policy.pretrained_backbone_weights=null")
 
 
+# A tiny Diffusion Policy reading a 2-step observation history.
+TINY_DIFFUSION = ("--policy.type=diffusion", "--policy.device=cpu", "--policy.push_to_hub=false",
+                  "--policy.down_dims=[32,64]", "--policy.n_obs_steps=2", "--policy.horizon=8",
+                  "--policy.n_action_steps=4", "--policy.num_inference_steps=2", "--policy.crop_shape=[56,56]",
+                  "--policy.spatial_softmax_num_keypoints=8", "--policy.diffusion_step_embed_dim=32",
+                  "--policy.pretrained_backbone_weights=null")
+
+
 @pytest.fixture(scope="module")
-def act_checkpoint(standin_data, tmp_path_factory):
-    """The session's two pick_cube trajectories exported, and a tiny ACT trained 4 steps by lerobot-train."""
+def export(standin_data, tmp_path_factory):
+    """The session's two pick_cube trajectories as a LeRobot dataset."""
     from roboreel.collect.lerobot_export import export_lerobot
 
-    tmp = tmp_path_factory.mktemp("lerobot")
-    export = export_lerobot(standin_data / "robot" / "pick_cube" / "ND", tmp / "export", log=None)
-    out = tmp / "train"
+    return export_lerobot(standin_data / "robot" / "pick_cube" / "ND", tmp_path_factory.mktemp("lerobot") / "export",
+                          log=None)
+
+
+def lerobot_train(export: Path, out: Path, policy: tuple[str, ...], steps: int) -> Path:
+    """LeRobot's own `lerobot-train` on the export; its last `pretrained_model` folder."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
     done = subprocess.run([str(LEROBOT_TRAIN), "--dataset.repo_id=roboreel/pick_cube-ND", f"--dataset.root={export}",
-                           *TINY_ACT, "--steps=4", "--batch_size=2", "--save_freq=4", "--num_workers=0", "--log_freq=1",
-                           "--eval_freq=0", "--wandb.enable=false", f"--output_dir={out}", "--seed=0"],
-                          cwd=tmp, env=env, capture_output=True, text=True, timeout=900)
+                           *policy, f"--steps={steps}", "--batch_size=2", f"--save_freq={steps}", "--num_workers=0",
+                           "--log_freq=1", "--eval_freq=0", "--wandb.enable=false", f"--output_dir={out}", "--seed=0"],
+                          cwd=out.parent, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
     folder = out / "checkpoints" / "last" / "pretrained_model"
     assert (folder / "config.json").is_file() and (folder / "model.safetensors").is_file()
-    return standin_data, export, folder
+    return folder
+
+
+@pytest.fixture(scope="module")
+def act_checkpoint(standin_data, export):
+    """A tiny ACT trained 4 steps by lerobot-train on the export."""
+    return standin_data, export, lerobot_train(export, export.parent / "act", TINY_ACT, steps=4)
 
 
 def _run(pretrained, tmp_path, *extra, label="ND"):
@@ -65,6 +82,18 @@ def test_a_lerobot_train_checkpoint_is_evaluated_with_one_override(act_checkpoin
     workers = _run(folder, tmp_path / "workers", "eval.executor=workers", "eval.workers=2")
     keys = ("steps", "action_sha256", "final_state_sha256", "config_hash")
     assert [[r[k] for k in keys] for r in serial] == [[r[k] for k in keys] for r in workers]
+
+
+def test_a_diffusion_policy_keeps_one_history_a_sub_env_and_the_same_records_in_any_executor(export, tmp_path):
+    """Diffusion reads n_obs_steps = 2 observations a decision: the loop hands it the step before each
+    one (`history_steps`), and its sampling noise is the rollout's, so serial and workers agree."""
+    folder = lerobot_train(export, export.parent / "diffusion", TINY_DIFFUSION, steps=2)
+    serial = _run(folder, tmp_path / "serial")
+    workers = _run(folder, tmp_path / "workers", "eval.executor=workers", "eval.workers=2")
+    assert serial[0]["versions"]["policy_lerobot_type"] == "diffusion"
+    keys = ("steps", "action_sha256", "final_state_sha256")
+    assert [[r[k] for k in keys] for r in serial] == [[r[k] for k in keys] for r in workers]
+    assert serial[0]["action_sha256"] != serial[1]["action_sha256"]  # two rollouts, two noise streams
 
 
 def test_it_answers_chunks_of_its_n_action_steps(act_checkpoint, compose):

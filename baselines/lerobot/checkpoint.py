@@ -10,9 +10,7 @@ run reads before it builds the env, as it does for a checkpoint of ours (`robore
 
 from __future__ import annotations
 
-import hashlib
 import json
-from functools import cache
 from pathlib import Path
 
 from roboreel.collect.lerobot_export import SIDECAR
@@ -102,20 +100,6 @@ def cameras_read(config: dict) -> tuple[str, ...]:
     if problems:
         raise LeRobotCheckpointError("this LeRobot policy cannot be evaluated here: " + "; ".join(problems))
     return tuple(cameras)
-
-
-@cache
-def _sha256(path: str, mtime_ns: int, size: int) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def weights_sha256(folder: Path) -> str:
-    stat = (folder / WEIGHTS).stat()
-    return _sha256(str((folder / WEIGHTS).resolve()), stat.st_mtime_ns, stat.st_size)
 
 
 def display_name(pretrained) -> str:

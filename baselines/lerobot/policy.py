@@ -27,6 +27,7 @@ from baselines.lerobot import checkpoint as ck
 from roboreel.collect.lerobot_compat import _from_lerobot
 from roboreel.policies.base import EnvSpec, Policy
 from roboreel.policies.learned import check_visuals
+from roboreel.training.checkpoint import file_sha256
 
 OBS_IMAGES = "observation.images"
 
@@ -84,10 +85,13 @@ class LeRobotPolicy(Policy):
         self.cameras = ck.cameras_read(config)
         self.signature = ck.visual_signature(ck.export_meta(self.folder, dataset_meta))
         self.allow, self.name, self.device = allow_visual_mismatch, name, _device(device)
-        self.model = self._load(ck.policy_type(self.folder))
+        self.kind = ck.policy_type(self.folder)
+        self.model = self._load(self.kind)
         self.history_steps = int(getattr(self.model.config, "n_obs_steps", 1) or 1)
         self.n_action_steps = int(getattr(self.model.config, "n_action_steps", 1) or 1)
         self.mismatch: list[str] = []
+        if self.history_steps > 1:  # resolved once: observe runs it every step before a decision
+            self._populate_queues, = _from_lerobot("lerobot.policies.utils", ("populate_queues",), "policy=lerobot")
 
     def _load(self, kind: str):
         get_policy_class, = _from_lerobot("lerobot.policies.factory", ("get_policy_class",), "policy=lerobot")
@@ -126,7 +130,6 @@ class LeRobotPolicy(Policy):
 
     def _remember(self, batch: dict, env_idx) -> None:
         """Each sub-env's normalised observation into its own history (LeRobot's `populate_queues`)."""
-        populate_queues, = _from_lerobot("lerobot.policies.utils", ("populate_queues",), "policy=lerobot")
         model = self.model
         normed = dict(model.normalize_inputs({k: v for k, v in batch.items() if k != "task"}))
         if model.config.image_features:
@@ -134,7 +137,7 @@ class LeRobotPolicy(Policy):
         for b, i in enumerate(env_idx):
             if self.queues[int(i)] is None:
                 self.queues[int(i)] = {k: deque(maxlen=self.history_steps) for k in normed}
-            populate_queues(self.queues[int(i)], {k: v[b : b + 1] for k, v in normed.items()})
+            self._populate_queues(self.queues[int(i)], {k: v[b : b + 1] for k, v in normed.items()})
 
     def observe(self, obs: dict, env_idx) -> None:
         self._remember(self._batch(obs, env_idx), env_idx)
@@ -164,8 +167,8 @@ class LeRobotPolicy(Policy):
         return int(np.random.SeedSequence(key).generate_state(1)[0])
 
     def provenance(self) -> dict:
-        out = dict(checkpoint_sha256=ck.weights_sha256(self.folder), lerobot=importlib.metadata.version("lerobot"),
-                   lerobot_type=ck.policy_type(self.folder), policy_class=type(self.model).__name__,
+        out = dict(checkpoint_sha256=file_sha256(self.folder / ck.WEIGHTS), lerobot=importlib.metadata.version("lerobot"),
+                   lerobot_type=self.kind, policy_class=type(self.model).__name__,
                    preset="external", weights=str(self.folder))
         if self.mismatch:
             out["visual_mismatch"] = "; ".join(self.mismatch)

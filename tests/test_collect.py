@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from roboreel.collect import CAMERAS, collect, default_out_dir
-from roboreel.collect.__main__ import COLLECT_KEYS, parse_options
+from roboreel.collect.__main__ import COLLECT_KEYS, EXPORT_KEYS, parse_options
 from roboreel.collect.lerobot_compat import LEROBOT_INSTALL, import_lerobot_dataset, video_backend
 from roboreel.collect.lerobot_export import export_lerobot, task_description
 from roboreel.collect.record import DISTRACT_SEED_OFFSET, REJECTED, episode_dirs, read_meta
@@ -132,6 +132,10 @@ def test_lerobot_export_loads_in_a_dataloader(collected, tmp_path, monkeypatch):
         np.testing.assert_array_equal(data[0]["action"].numpy(), f["traj_0/actions"][0])
     wd_data = dataset_cls("roboreel/pick_cube-WD", root=tmp_path / "wd", video_backend=video_backend())
     assert wd_data.num_episodes == 1
+    export_lerobot(nd, tmp_path / "first", max_episodes=1, log=None)  # the first N, in collection order
+    first = dataset_cls("roboreel/pick_cube-ND", root=tmp_path / "first", video_backend=video_backend())
+    assert first.num_episodes == 1 and len(first) == steps[0]
+    np.testing.assert_array_equal(first[0]["observation.state"].numpy(), data[0]["observation.state"].numpy())
 
 
 def test_export_refuses_an_existing_root(collected, tmp_path):
@@ -160,6 +164,7 @@ def test_cli_options_are_typed_and_checked():
         parse_options(["distract=yes"], COLLECT_KEYS)
     with pytest.raises(SystemExit, match="bad argument"):
         parse_options(["size=3"], COLLECT_KEYS)
+    assert parse_options(["max_episodes=80"], EXPORT_KEYS) == dict(max_episodes=80)
 
 
 def test_resume_point_goes_past_every_seed_tried(tmp_path):

@@ -4,7 +4,8 @@
                                [cameras=front,hand] [depth=true]
         records successful oracle trajectories (resumable: run it again to go on).
     python -m roboreel.collect export <collected dir> <lerobot root> [repo_id=roboreel/<task>-<cond>]
-        writes them into a new local LeRobot dataset (needs the optional lerobot extra).
+                                      [max_episodes=N]
+        writes them (or the first N) into a new local LeRobot dataset (needs the optional lerobot extra).
     python -m roboreel.collect stats [root=<data.root>] [out=results/data]
         the collected data's lengths beside the paper's (robot_data.csv / .md).
     python -m roboreel.collect replay <episode>/trajectory.h5 [ManiSkill replay_trajectory args]
@@ -20,7 +21,7 @@ from roboreel.cli import parse_key_values
 
 COLLECT_KEYS = {"task": str, "distract": "bool", "n": int, "width": int, "height": int, "out": str,
                 "max_attempts": int, "depth": "bool", "cameras": lambda v: tuple(c for c in v.split(",") if c)}
-EXPORT_KEYS = {"repo_id": str}
+EXPORT_KEYS = {"repo_id": str, "max_episodes": int}
 
 
 def parse_options(args: list[str], keys: dict) -> dict:

@@ -102,13 +102,14 @@ def episode_frames(episode: Path, cameras: Sequence[str]) -> Iterator[dict]:
 
 
 def export_lerobot(collected: str | Path, root: str | Path, repo_id: str | None = None,
-                   log: Callable[[str], None] | None = print) -> Path:
-    """Write every episode of a collected folder into a new local LeRobot dataset.
+                   max_episodes: int | None = None, log: Callable[[str], None] | None = print) -> Path:
+    """Write the episodes of a collected folder into a new local LeRobot dataset.
 
     Args:
         collected: a folder written by `roboreel.collect.collect`.
         root: the LeRobot dataset folder to create (must not exist yet).
         repo_id: the dataset's id; defaults to ``roboreel/<task>-<ND|WD>``.
+        max_episodes: export only the first N episodes, in collection order (None: all of them).
         log: where the one line per episode goes (None: silent).
 
     Returns:
@@ -119,7 +120,7 @@ def export_lerobot(collected: str | Path, root: str | Path, repo_id: str | None 
         FileExistsError: `root` exists (LeRobot creates it; an export is not appended to).
     """
     collected, root = Path(collected).expanduser(), Path(root).expanduser()
-    episodes = episode_dirs(collected)
+    episodes = episode_dirs(collected)[:max_episodes]
     if not episodes:
         raise FileNotFoundError(f"no collected episodes in {collected}")
     if root.exists():

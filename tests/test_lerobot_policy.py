@@ -148,3 +148,22 @@ def test_another_camera_size_than_the_exports_is_the_visual_mismatch(act_checkpo
     _, _, folder = act_checkpoint
     with pytest.raises(VisualMismatchError, match=r"camera size: trained at \[64, 64\], evaluated at \[32, 32\]"):
         _run(folder, tmp_path, "env.camera_width=32", "env.camera_height=32")
+
+
+def test_a_policy_whose_backbone_is_not_in_the_offline_cache_names_the_repo_to_fetch(act_checkpoint, tmp_path):
+    """SmolVLA builds its VLM's config and processor from the hub before any weight is read."""
+    from lerobot.configs.policies import PreTrainedConfig
+
+    from baselines.lerobot.policy import LeRobotPolicy
+
+    _, _, folder = act_checkpoint
+    act = PreTrainedConfig.from_pretrained(str(folder))
+    smolvla = PreTrainedConfig.get_choice_class("smolvla")(
+        input_features=act.input_features, output_features=act.output_features, device="cpu",
+        vlm_model_name="roboreel-test/no-such-vlm")  # never in a cache, so the test cannot depend on one
+    copy = tmp_path / "smolvla"
+    shutil.copytree(folder, copy)
+    smolvla._save_pretrained(copy)
+    with pytest.raises(LeRobotCheckpointError, match=r"smolvla builds parts of itself from the Hugging Face hub "
+                                                     r"\(roboreel-test/no-such-vlm.*HF_HUB_OFFLINE=1"):
+        LeRobotPolicy(pretrained=str(copy), device="cpu")

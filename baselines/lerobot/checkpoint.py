@@ -52,6 +52,24 @@ def policy_type(folder: Path) -> str:
     return str(kind)
 
 
+# What LeRobot 0.3's classes fetch from the hub while they are built, whatever the checkpoint holds
+# (its weights come from model.safetensors; these are the backbones' configs and tokenizers).
+HUB_PARTS = {"smolvla": ("vlm_model_name", "HuggingFaceTB/SmolVLM2-500M-Video-Instruct"),
+             "pi0": (None, "google/paligemma-3b-pt-224"),
+             "pi0fast": (None, "google/paligemma-3b-pt-224 and physical-intelligence/fast")}
+
+
+def hub_parts_error(folder: Path, config: dict, err: OSError) -> LeRobotCheckpointError:
+    """The build of `config`'s class asked the hub for something the offline cache lacks."""
+    field, default = HUB_PARTS.get(config.get("type"), (None, "the repos it names"))
+    repos = config.get(field, default) if field else default
+    return LeRobotCheckpointError(
+        f"{folder}: LeRobot's {config.get('type')} builds parts of itself from the Hugging Face hub ({repos}: "
+        f"configs and tokenizers), and nothing downloads here (HF_HUB_OFFLINE=1): put them in the local Hugging "
+        f"Face cache first (`huggingface-cli download <repo>` where there is network, then copy "
+        f"~/.cache/huggingface/hub, or point HF_HOME at a cache holding them). LeRobot said: {err}")
+
+
 def export_meta(folder: Path, dataset_meta=None) -> dict:
     """The export's ``meta/roboreel.json``: from `dataset_meta` (the file, or the export's root), else found
     through the checkpoint's ``train_config.json`` (its dataset root)."""

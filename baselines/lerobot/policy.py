@@ -104,7 +104,10 @@ class LeRobotPolicy(Policy):
                 f"{kind!r} (it builds act, diffusion, pi0, pi0fast, smolvla, tdmpc, vqbet, sac)") from None
         config = PreTrainedConfig.from_pretrained(str(self.folder))
         config.device = self.device
-        policy = cls.from_pretrained(str(self.folder), config=config)
+        try:
+            policy = cls.from_pretrained(str(self.folder), config=config)
+        except OSError as err:  # a backbone's config or tokenizer the offline cache lacks
+            raise ck.hub_parts_error(self.folder, ck.read_config(self.folder), err) from err
         return policy.to(self.device).eval()
 
     def setup(self, spec: EnvSpec) -> None:

@@ -242,6 +242,18 @@ def test_a_preset_note_only_for_rows_that_have_one(tmp_path):
     assert "Random:" not in tex and "nan" not in tex
 
 
+def test_an_external_checkpoint_is_its_own_group_and_not_called_a_paper_preset(tmp_path):
+    _write_policy(tmp_path, "ND", "lerobot", "external", display_name="ACT (LeRobot)")
+    _write_policy(tmp_path, "ND", "vid2robot", "implicit")
+    _cell(tmp_path, "ND", "lerobot", "pick_cube", [5, 5, 5], preset="external",
+          versions={"policy_checkpoint_sha256": "ab" * 32, "policy_weights": "act/pretrained_model"})
+    _cell(tmp_path, "ND", "vid2robot", "pick_cube", [4, 4, 4])
+    aggregate_results(tmp_path, charts=False)
+    tex = (tmp_path / "ND" / "table.tex").read_text()
+    assert tex.index("Implicit") < tex.index(r"\textbf{External}") < tex.index("ACT (LeRobot)")
+    assert "ACT (LeRobot): trained outside this project, not a paper row; weights: act/pretrained\\_model." in tex
+
+
 def test_missing_cell_shows_dashes(tmp_path):
     _write_policy(tmp_path, "WD", "a", "implicit")
     _write_policy(tmp_path, "WD", "b", "implicit", tasks=["pick_cube"])

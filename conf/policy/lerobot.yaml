@@ -3,7 +3,7 @@
 #   python run.py -m suite=ND policy=lerobot policy.pretrained=<output_dir>/checkpoints/last/pretrained_model
 name: lerobot
 display_name: ${roboreel.lerobot_name:${policy.pretrained}}   # the checkpoint's type: "ACT (LeRobot)"
-family: implicit
+family: external          # not a paper row: its own group in the table
 order: 7
 tasks: null
 preset: external          # trained outside this project: the records and the table say so

@@ -38,6 +38,7 @@ FAMILY_TITLES = {
     "implicit": ("Implicit", "Representation"),
     "pose_defined": ("Pose", "Defined"),
     "scripted": ("Scripted",),
+    "external": ("External",),
     "reference": ("Reference",),
 }
 SETTING_TITLES = {"clean": "Without distractors", "distract": "With distractors"}
@@ -304,7 +305,8 @@ def _learned_notes(evaluated: pd.DataFrame) -> list[str]:
         # a row without a preset or weights (a reference policy) reads NaN there, which is truthy
         preset = next((p for p in rows.get("preset", []) if isinstance(p, str) and p), None)
         weights = next((w for w in rows.get("weights", []) if isinstance(w, str) and w), None)
-        parts = [f"the {escape_latex(str(preset))} preset, not the paper's size"] if preset else []
+        parts = ([] if not preset else ["trained outside this project, not a paper row"] if preset == "external"
+                 else [f"the {escape_latex(str(preset))} preset, not the paper's size"])
         if weights:
             parts.append(f"trained here from {escape_latex(str(weights))}" if weights == "random init"
                          else f"weights: {escape_latex(str(weights))}")

@@ -25,7 +25,8 @@ import yaml
 
 # scripted: rows that read what a learned row reads and act by script (video_watcher, the observation
 # check's positive control), tested against random and their own shuffled cell like a learned row.
-FAMILIES = ("explicit", "implicit", "pose_defined", "scripted", "reference")
+# external: checkpoints trained outside this project (policy=lerobot), not one of the paper's rows.
+FAMILIES = ("explicit", "implicit", "pose_defined", "scripted", "external", "reference")
 REFERENCE_POLICIES = frozenset({"oracle", "random", "zero"})
 # Connectives stay lower-case in a title, as in the paper's "Bowl in Plate".
 _SMALL_WORDS = frozenset({"a", "an", "and", "in", "into", "of", "on", "onto", "the", "to"})

@@ -156,3 +156,26 @@ def test_idle_steps_are_dropped_and_what_stays_is_the_recording(standin_data):
     data = TrainingSet([TaskData("pick_cube", [ep], {0: ep.frames["front"]}, {})])
     assert data.without_idle(None) is data
     assert data.without_idle(0.003).fingerprint != data.fingerprint and len(data.without_idle(0.003)) == lean.steps
+
+
+def test_task_weights_draw_a_tasks_steps_that_much_more_often():
+    """`train.task_weights`: with {pick_cube: 3} pick_cube's steps come three times as often per
+    step as push_cube's; a weight for a task not trained on is refused with the tasks it has."""
+    import pytest
+
+    from roboreel.training.data import TaskData, TrainingDataError, TrainingSet
+    from roboreel.training.episodes import RobotEpisode
+
+    def task(name, steps):
+        ep = RobotEpisode(name, 0, np.zeros((steps, 8), np.float32), np.zeros((steps + 1, 36), np.float32),
+                          {"front": np.zeros((steps + 1, 4, 4, 3), np.uint8)})
+        return TaskData(name, [ep], {0: ep.frames["front"]}, {})
+
+    data = TrainingSet([task("pick_cube", 100), task("push_cube", 300)])
+    rng = np.random.default_rng(0)
+    assert np.mean(data.draw(rng, 20000)[:, 0] == 0) == pytest.approx(0.25, abs=0.02)  # by steps: 100 of 400
+    assert data.weighted(None)._p is None
+    weighted = data.weighted({"pick_cube": 3})
+    assert np.mean(weighted.draw(rng, 20000)[:, 0] == 0) == pytest.approx(0.5, abs=0.02)  # 300 of 600
+    with pytest.raises(TrainingDataError, match=r"training tasks \['pick_cube', 'push_cube'\] \(unknown: \['stack'\]\)"):
+        TrainingSet([task("pick_cube", 10), task("push_cube", 10)]).weighted({"stack": 2})

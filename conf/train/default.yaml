@@ -9,6 +9,7 @@ robot_data: collected      # collected: roboreel.collect's folders (<data.root>/
                            # lerobot: their export (<data.root>/lerobot/<task>/<cond>), read through LeRobotDataset
 idle_tolerance: ${oc.select:policy.train.idle_tolerance,null}  # rad: drop steps where the arm holds
                            # (targets within it of the joints, gripper unchanged, fingers still); null: keep every step
+task_weights: null         # {task: w}: draw a task's steps w times as often as another's (null: every step alike)
 max_episodes: null         # robot trajectories per task (null: every collected one)
 demo_ids: null             # human videos per task (null: the train split, 0-79; eval ids are refused)
 threads: null              # torch CPU threads (null: torch's default)

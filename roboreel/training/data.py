@@ -212,6 +212,7 @@ class TrainingSet:
         # Every (task, episode, step) with equal weight: long tasks give more samples.
         self._index = np.array([(k, j, t) for k, d in enumerate(data) for j, e in enumerate(d.episodes)
                                 for t in range(e.steps)], dtype=np.int64)
+        self._p: np.ndarray | None = None  # `weighted`: each row's chance of being drawn
 
     @classmethod
     def load(cls, suite, tasks, data_root, cameras, size, prompt_camera="front", max_episodes=None,
@@ -241,6 +242,19 @@ class TrainingSet:
                                     fingerprint=d.fingerprint + [["idle_tolerance", float(tolerance)]])
                             for d in self.data])
 
+    def weighted(self, weights: dict | None) -> TrainingSet:
+        """This set drawn with each task's steps `weights[task]` times as likely as another task's
+        (a task not named: 1); None: unchanged, every step equally likely."""
+        if not weights:
+            return self
+        unknown = sorted(set(weights) - set(self.tasks))
+        if unknown or any(float(w) <= 0 for w in weights.values()):
+            raise TrainingDataError(f"train.task_weights={dict(weights)}: weights must be positive and name "
+                                    f"the training tasks {self.tasks} (unknown: {unknown})")
+        w = np.array([float(weights.get(t, 1.0)) for t in self.tasks])[self._index[:, 0]]
+        self._p = w / w.sum()
+        return self
+
     def __len__(self) -> int:
         return len(self._index)
 
@@ -249,8 +263,10 @@ class TrainingSet:
                              prompts=len(d.prompts)) for d in self.data}
 
     def draw(self, rng: np.random.Generator, batch: int) -> np.ndarray:
-        """`batch` random (task index, episode index, step) rows, every step equally likely."""
-        return self._index[rng.integers(0, len(self._index), size=batch)]
+        """`batch` random (task index, episode index, step) rows, every step equally likely unless `weighted`."""
+        if self._p is None:
+            return self._index[rng.integers(0, len(self._index), size=batch)]
+        return self._index[rng.choice(len(self._index), size=batch, p=self._p)]
 
     def sample(self, rng: np.random.Generator, batch: int, state_frames: int, chunk: int,
                prompt_frames: int, robot_video_frames: int = 0, prompts_per_task: int | None = None,

@@ -3,9 +3,11 @@
 # push_cube share their scenes), and only the video says which. Its records, curves, probes and
 # tables land in results/observation_check/. The data live in their own root at 64x64 (robot
 # front + hand, human videos front); the evaluation takes its sizes from the checkpoint.
-#   scripts/observation_check.sh [data|train|probe|eval|all|tiny]
+#   scripts/observation_check.sh [data|train|probe|eval|all|tiny|single_task]
 # tiny: the tiny UniSkill and vid_pi05_uniform rows on the same two tasks and check (no target;
 # UniSkill without its depth channel: the check's data are RGB).
+# single_task: the learning check's recipe (pick_cube alone, a policy never asked to watch) shown
+# the push video on the pick bank: the ¶ this check must give it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
@@ -58,4 +60,16 @@ if [[ $STEP == tiny ]]; then                    # 4. the tiny rows, trained on b
   $PY run.py -m suite=ND task=pick_cube,push_cube policy=random task.criterion=strict \
     'benchmark_tasks="pick_cube,push_cube"' eval.executor=workers eval.workers=2 results_dir=$OUT/tiny \
     eval.progress_bar=false data.root=$DATA
+fi
+if [[ $STEP == single_task ]]; then             # 5. the learning check's checkpoint, shown the other task's video
+  SINGLE=$OUT/single_task
+  $PY train.py policy=vid2robot_cpu suite=ND 'train.tasks=[pick_cube]' logger=none train.threads=2 data.root=$DATA \
+    train.overwrite=${OVERWRITE:-false}
+  mkdir -p $SINGLE && cp checkpoints/vid2robot_cpu/ND/metrics.jsonl checkpoints/vid2robot_cpu/ND/loss.png $SINGLE/
+  for p in vid2robot_cpu random; do
+    demo=(eval.demo=paired); [[ $p == vid2robot_cpu ]] && demo=(eval.demo=paired,shuffled)
+    $PY run.py -m suite=ND task=pick_cube policy=$p task.criterion=strict "${demo[@]}" 'eval.demo_pool=[pick_cube,push_cube]' \
+      eval.executor=workers eval.workers=2 results_dir=$SINGLE eval.progress_bar=false data.root=$DATA
+  done
+  $PY -m roboreel.results $SINGLE
 fi

@@ -139,6 +139,7 @@ class TrainConfig:
     seed: int = 0
     tasks: list[str] | None = None  # null: all ten
     max_episodes: int | None = None  # robot episodes per task (null: all collected)
+    task_weights: Any = None  # {task: w}: a task's steps drawn w times as often (null: alike); Any: a typed Optional[Dict] cannot be overridden from null
     demo_ids: list[int] | None = None  # human videos per task (null: the whole train split, 0-79)
     threads: int | None = None      # torch CPU threads (null: torch's default)
     grad_clip: float | None = 1.0

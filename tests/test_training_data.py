@@ -179,3 +179,8 @@ def test_task_weights_draw_a_tasks_steps_that_much_more_often():
     assert np.mean(weighted.draw(rng, 20000)[:, 0] == 0) == pytest.approx(0.5, abs=0.02)  # 300 of 600
     with pytest.raises(TrainingDataError, match=r"training tasks \['pick_cube', 'push_cube'\] \(unknown: \['stack'\]\)"):
         TrainingSet([task("pick_cube", 10), task("push_cube", 10)]).weighted({"stack": 2})
+
+
+def test_task_weights_are_one_override(compose_train):
+    assert compose_train("policy=vid2robot_cpu").train.task_weights is None
+    assert compose_train("policy=vid2robot_cpu", "train.task_weights={pick_cube:2}").train.task_weights == {"pick_cube": 2}

@@ -4,7 +4,9 @@ PY := .venv/bin/python
 export XDG_RUNTIME_DIR ?= /tmp/roboreel-xdg
 export MS_SKIP_ASSET_DOWNLOAD_PROMPT := 1
 export PYTHONUNBUFFERED := 1
-export HF_HUB_OFFLINE := 1   # nothing is downloaded from a model hub: weights come from policy.pretrained
+# Nothing is downloaded from a model hub: weights come from policy.pretrained. (No comment after a
+# value: make keeps the spaces before it, and huggingface_hub does not read "1   " as true.)
+export HF_HUB_OFFLINE := 1
 
 .PHONY: setup run test test-all bench lint
 

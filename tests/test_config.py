@@ -147,3 +147,17 @@ def test_cli_help_and_cfg_job():
     assert proc.returncode == 0 and "suite: ED, ND, PD, WD" in proc.stdout
     proc = run_py("--cfg", "job", "task=pick_cube", "eval.run=2", timeout=120)
     assert proc.returncode == 0 and "run: 2" in proc.stdout
+
+
+def test_make_exports_hf_hub_offline_as_huggingface_reads_it():
+    """`make run` / `make test` are offline for huggingface_hub: the exported value is exactly "1"
+    (a comment after it on the same line would keep the spaces before it, which it reads as false)."""
+    import shutil
+    import subprocess
+
+    if shutil.which("make") is None:
+        pytest.skip("no make here")
+    shown = subprocess.run(["make", "-s", "--no-print-directory", "--eval",
+                            'print-offline: ; @printf "%s" "$$HF_HUB_OFFLINE"', "print-offline"],
+                           cwd=REPO, capture_output=True, text=True, check=True).stdout
+    assert shown == "1"

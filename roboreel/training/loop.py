@@ -138,7 +138,7 @@ class Trainer:
         data = TrainingSet.load(cfg.suite, self.tasks, cfg.data.root, self.learner.cameras, self.learner.image_size,
                                 self.learner.prompt_camera, cfg.train.max_episodes, cfg.train.demo_ids,
                                 getattr(self.learner, "depth_cameras", ()), cfg.train.robot_data)
-        return data.without_idle(cfg.train.idle_tolerance).weighted(cfg.train.get("task_weights"))
+        return data.without_idle(cfg.train.idle_tolerance).weighted(cfg.train.task_weights)
 
     def resume(self) -> None:
         """Take up ``last.pt`` if a run with this config left one (another config: refused)."""
